@@ -222,6 +222,73 @@ def event_step(f: Callable, g: Callable, x, sides, h, args, method: str = "rk4",
     return jax.lax.cond(hit_any, through, smooth, None)
 
 
+def event_step_batched(f: Callable, g: Callable, X, S, h, P, method: str = "rk4",
+                       max_crossings: int = 3, group: int = 4):
+    """:func:`event_step` for a batch of ``B`` independent states ``X (B, n)`` with sides
+    ``S (B, k)`` and arguments ``P`` (leading axis ``B``).
+
+    ``jax.vmap(event_step)`` would turn its ``cond`` into a select: every lane would pay for the
+    crossing search (root finding and two extra Runge–Kutta steps) at every step.  Here all lanes
+    take the plain step together; only when some lane changed the side of a surface are those
+    lanes gathered, ``group`` at a time, and re-stepped by :func:`event_step` itself (the same
+    arithmetic as one lane alone), then scattered back.
+    """
+    B = X.shape[0]
+    K = max_crossings
+    step = jax.vmap(lambda x, p: rk_step(f, x, h, p, method))
+    gv = jax.vmap(g)
+    X1 = step(X, P)
+    G1, G0 = gv(X1, P), gv(X, P)
+    wrong = (G0 * S < 0) & (jnp.abs(G0) > 1e-10 * (jnp.abs(G0) + jnp.abs(G1)))
+    S1 = jnp.where(wrong, -S, S)
+    pending = jnp.any(G1 * S1 < 0, axis=1)
+    empty = jax.vmap(lambda x: _no_crossings(x, K))(X)
+    one = jax.vmap(lambda x, s, p: event_step(f, g, x, s, h, p, method, K))
+    G = min(int(group), B)
+
+    def through(_):
+        def cond(c):
+            return jnp.any(c[0])
+
+        def body(c):
+            pend, Xo, So, rec = c
+            idx = jnp.argsort(~pend, stable=True)[:G]
+            valid = pend[idx]
+            take = lambda a: jax.tree_util.tree_map(lambda v: v[idx], a)
+            xn, sn, rn = one(X[idx], S[idx], take(P))
+
+            def put(big, small):
+                m = valid.reshape((G,) + (1,) * (small.ndim - 1))
+                return big.at[idx].set(jnp.where(m, small, big[idx]))
+
+            Xo, So = put(Xo, xn), put(So, sn)
+            rec = jax.tree_util.tree_map(put, rec, rn)
+            return pend.at[idx].set(False), Xo, So, rec
+
+        return jax.lax.while_loop(cond, body, (pending, X1, S1, empty))[1:]
+
+    return jax.lax.cond(jnp.any(pending), through, lambda _: (X1, S1, empty), None)
+
+
+def trajectory_batched(f: Callable, X0, T, P, n_steps: int, method: str = "rk4", surfaces=None,
+                       group: int = 4):
+    """:func:`trajectory` (with ``crossings=True``) for a batch ``X0 (B, n)``, ``P`` (leading
+    axis ``B``): states ``(B, n_steps + 1, n)`` and per-step :class:`Crossings` with leading axes
+    ``(B, n_steps)``; crossings are stepped as by :func:`event_step_batched`."""
+    h = T / n_steps
+    S0 = jax.vmap(lambda x, p: initial_sides(f, surfaces, x, p))(X0, P)
+
+    def body(c, _):
+        X, S = c
+        X1, S1, rec = event_step_batched(f, surfaces, X, S, h, P, method, group=group)
+        return (X1, S1), (X1, rec)
+
+    _, (xs, recs) = jax.lax.scan(body, (X0, S0), None, length=n_steps)
+    xs = jnp.concatenate([X0[None], xs])
+    swap = lambda a: jnp.swapaxes(a, 0, 1)
+    return swap(xs), jax.tree_util.tree_map(swap, recs)
+
+
 def flow(f: Callable, x0, T, args, n_steps: int, method: str = "rk4", surfaces=None):
     """``φ(x0, T)``: ``n_steps`` fixed steps of size ``T/n_steps`` (smooth in ``x0``, ``T``, args).
 

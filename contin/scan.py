@@ -20,13 +20,15 @@ never half a file).  The file holds the scan's definition and a done-mask; runni
 with the same ``path`` again resumes: finished cells are read back, never recomputed.  A file
 from a different scan is refused, naming the first field that differs.
 
-Batching note: the cells of a chunk are run one by one through the one compiled integrator of
-the problem (parameters, times and the initial state are traced, so no cell recompiles).  They
-are *not* batched with ``jax.vmap``: the integrator is an adaptive ``while_loop`` whose
-post-processing (crossing bookkeeping, transient split, classification) lives in numpy in
-``simulate``/``classify``; a vmapped variant would duplicate that logic and, with adaptive steps,
-run every lane for as long as the slowest one.  Distribution over dask workers is the parallel
-path.
+Batching: with fixed-step RK4 (``method="rk4"``, the seed's method) the cells of a chunk — or,
+in rows mode, its rows, advancing together column by column — are integrated as one batch by
+:func:`contin.simulate.simulate_batch` (:func:`contin.integrate.trajectory_batched`: all lanes
+step together; lanes whose step crosses a surface are re-stepped exactly as they would be alone,
+so a batched cell equals the cell run alone to rounding).  ``chunk`` is the batch width; a short
+last chunk is padded, not recompiled.  Adaptive DOPRI5 cells run one by one through the one
+compiled integrator (a ``while_loop`` under ``vmap`` runs every lane as long as the slowest and
+selects whole output buffers each step: measured 12x slower); dask workers are their parallel
+path.  ``benchmarks/bench_scan.py`` measures both.
 
 File schema (``kind = "scan"``): attributes ``contin_version``, ``kind``, ``definition`` (JSON:
 problem, params, x, y, mode, direction, t_end, transient, x0, simulate, classify, kick), and
@@ -41,6 +43,7 @@ k)`` (0 without impacts, NaN for failed/pending cells), ``label``, ``hint``, ``s
 from __future__ import annotations
 
 import dataclasses
+import inspect
 import json
 import math
 import os
@@ -52,7 +55,7 @@ import numpy as np
 
 from .errors import InputError
 from .problem import Problem, load_problem
-from .simulate import check_times, classify, simulate
+from .simulate import check_times, classify, simulate, simulate_batch
 
 #: motion type -> code in ``ScanResult.type_code``
 TYPE_CODES = {"pending": -1, "equilibrium": 0, "periodic": 1, "unidentified": 2, "failed": 3}
@@ -203,6 +206,12 @@ def _resolve(problem, x, y, t_end, transient, mode, direction, x0, params, simul
             raise InputError(f"scan: params sets {k!r}, which the scan varies")
     base = problem.with_params(**params) if params else problem
     t_end, transient = check_times(t_end, transient, "scan: ")
+    allowed = set(inspect.signature(simulate).parameters) - {"problem", "t_end", "params", "x0",
+                                                             "transient"}
+    bad = sorted(set(simulate_kw or {}) - allowed)
+    if bad:
+        raise InputError(f"scan: unknown simulate option(s) {', '.join(bad)}; the options are: "
+                         f"{', '.join(sorted(allowed))}")
     x0v = _initial_state(problem, x0)
     definition = {
         "problem": problem.name, "params": {k: float(v) for k, v in base.params.items()
@@ -224,12 +233,10 @@ def _jsonable(d, what):
 
 # -- the work ----------------------------------------------------------------------------------
 
-def _run_cell(problem, definition, p, x0):
-    """Simulate and classify one cell; returns (record, final state or None)."""
-    surfaces = problem.surface_names
+def _record(traj, definition):
+    """The scan record of one simulated cell; returns (record, final state or None)."""
+    surfaces = traj.problem.surface_names
     try:
-        traj = simulate(problem, definition["t_end"], params=p, x0=x0,
-                        transient=definition["transient"], **definition["simulate"])
         if traj.status in FAILED_STATUSES:
             return _failed(traj.status, traj.message, surfaces), None
         m = classify(traj, **definition["classify"])
@@ -252,6 +259,38 @@ def _run_cell(problem, definition, p, x0):
     return rec, np.asarray(traj.x_end, float)
 
 
+def _run_cells(problem, definition, items, batch):
+    """Simulate and classify cells ``[(params, x0), ...]``: with fixed-step RK4 as one batch
+    (:func:`contin.simulate.simulate_batch`, ``batch`` lanes), else one by one.  Returns
+    ``[(record, final state or None), ...]``; a cell that raises is recorded as failed."""
+    surfaces = problem.surface_names
+    opts = definition["simulate"]
+    if opts.get("method") == "rk4":
+        try:
+            trajs = simulate_batch(problem, definition["t_end"], items,
+                                   transient=definition["transient"], batch=batch, **opts)
+        except KeyboardInterrupt:
+            raise
+        except Exception as e:  # noqa: BLE001
+            if len(items) == 1:
+                return [(_failed("error", f"{type(e).__name__}: {e}", surfaces), None)]
+            # find the cell that fails: one by one (the others still get their result)
+            return [r for it in items for r in _run_cells(problem, definition, [it], batch)]
+        return [_record(t, definition) for t in trajs]
+    out = []
+    for p, x0 in items:
+        try:
+            traj = simulate(problem, definition["t_end"], params=p, x0=x0,
+                            transient=definition["transient"], **opts)
+        except KeyboardInterrupt:
+            raise
+        except Exception as e:  # noqa: BLE001
+            out.append((_failed("error", f"{type(e).__name__}: {e}", surfaces), None))
+            continue
+        out.append(_record(traj, definition))
+    return out
+
+
 def _failed(status, reason, surfaces):
     k = len(surfaces)
     return {"type_code": TYPE_CODES["failed"], "n": 0, "period": math.nan,
@@ -259,31 +298,45 @@ def _failed(status, reason, surfaces):
             "hint": "", "status": status, "reason": reason}
 
 
-def run_chunk(problem, definition: dict, cells: list) -> list:
+def run_chunk(problem, definition: dict, cells: list, batch: int | None = None) -> list:
     """Compute the cells ``[(iy, ix), ...]`` of one chunk; returns ``[(iy, ix, record), ...]``.
 
-    In rows mode ``cells`` are whole rows, in sweep order (the state is carried along a row).
-    This is the dask task; it is also what the local run calls."""
+    In rows mode ``cells`` are whole rows, in sweep order (the state is carried along a row);
+    the rows advance together, one column at a time, as one batch.  With fixed-step RK4 the
+    cells (cells mode) or rows (rows mode) of the chunk are integrated as one batch of
+    ``batch`` lanes (default: the chunk's size; give the full chunk size so a short last chunk
+    is padded rather than recompiled).  This is the dask task; it is also what the local run
+    calls."""
     problem = load_problem(problem)
     xa, ya = definition["x"], definition["y"]
     xv, yv = np.linspace(*xa[1:3], xa[3]), np.linspace(*ya[1:3], ya[3])
     x0 = np.asarray(definition["x0"], float)
-    out, state, row = [], None, None
-    for iy, ix in cells:
+
+    def params(iy, ix):
         p = dict(definition["params"])
         p[xa[0]], p[ya[0]] = float(xv[ix]), float(yv[iy])
-        if definition["mode"] == "rows":
-            if iy != row:
-                row, state = iy, None
-            rec, xe = _run_cell(problem, definition, p, x0 if state is None else state)
+        return p
+
+    if definition["mode"] != "rows":
+        res = _run_cells(problem, definition, [(params(iy, ix), x0) for iy, ix in cells], batch)
+        return [(int(iy), int(ix), r) for (iy, ix), (r, _) in zip(cells, res)]
+    rows = list(dict.fromkeys(iy for iy, _ in cells))
+    order = [ix for iy, ix in cells if iy == rows[0]]
+    if any([ix for jy, ix in cells if jy == iy] != order for iy in rows):
+        raise ValueError("run_chunk: rows mode needs whole rows in one column order")
+    state = {iy: None for iy in rows}
+    out = []
+    for ix in order:
+        res = _run_cells(problem, definition, [(params(iy, ix), x0 if state[iy] is None
+                                                else state[iy]) for iy in rows], batch)
+        for iy, (rec, xe) in zip(rows, res):
             if xe is None:
-                state = None   # restart from x0 after a failed cell
+                state[iy] = None   # restart from x0 after a failed cell
             else:
-                state = xe.copy()
-                state[0] += definition["kick"] * max(1.0, float(np.max(np.abs(state))))
-        else:
-            rec, _ = _run_cell(problem, definition, p, x0)
-        out.append((int(iy), int(ix), rec))
+                xe = xe.copy()
+                xe[0] += definition["kick"] * max(1.0, float(np.max(np.abs(xe))))
+                state[iy] = xe
+            out.append((int(iy), int(ix), rec))
     return out
 
 
@@ -412,7 +465,8 @@ def scan(problem, x=("v", 0.0, 1.0, 2), y=("mu", 0.0, 1.0, 2), *, t_end: float,
     ``x``, ``direction`` ``"up"`` or ``"down"``, the state carried over) or ``"cells"`` (each
     cell from ``x0``); ``x0``: initial state (default the problem's); ``params``: overrides of
     the other parameters; ``path``: HDF5 file, written after every chunk, resumed if it exists;
-    ``chunk``: cells (cells mode, default 32) or rows (rows mode, default 1) per chunk;
+    ``chunk``: cells (cells mode, default 32) or rows (rows mode, default 8 with RK4, else 1)
+    per chunk — with ``method="rk4"`` also the batch width;
     ``scheduler``: ``None`` (this process), ``"local"`` (a dask ``LocalCluster`` of
     ``n_workers``) or a dask scheduler address (``timeout`` seconds to answer); ``progress``:
     a line per chunk with an ETA on stderr; ``classify_kw``: options of ``classify``;
@@ -429,10 +483,12 @@ def scan(problem, x=("v", 0.0, 1.0, 2), y=("mu", 0.0, 1.0, 2), *, t_end: float,
     problem = load_problem(problem)
     definition, xv, yv = _resolve(problem, x, y, t_end, transient, mode, direction, x0, params,
                                   simulate_kw, classify_kw, kick)
+    batched = definition["simulate"].get("method") == "rk4"
     if chunk is None:
-        chunk = 1 if mode == "rows" else 32
+        chunk = (8 if batched else 1) if mode == "rows" else 32
     if isinstance(chunk, bool) or not isinstance(chunk, (int, np.integer)) or chunk < 1:
         raise InputError(f"scan: chunk must be a whole number >= 1, got {chunk!r}")
+    batch = int(chunk)
     surfaces = list(problem.surface_names)
     res = None
     if path is not None and os.path.exists(path):
@@ -469,7 +525,7 @@ def scan(problem, x=("v", 0.0, 1.0, 2), y=("mu", 0.0, 1.0, 2), *, t_end: float,
         return res
     if scheduler is None:
         for i, cells in enumerate(chunks):
-            finish(i, run_chunk(problem, definition, cells))
+            finish(i, run_chunk(problem, definition, cells, batch))
         return res
 
     client, cluster = _client(scheduler, float(timeout), n_workers)
@@ -480,7 +536,7 @@ def scan(problem, x=("v", 0.0, 1.0, 2), y=("mu", 0.0, 1.0, 2), *, t_end: float,
         if isinstance(spec, Problem):
             # sent once per worker, so its compiled integrator is built once there, not per task
             spec = client.scatter(spec, broadcast=True)
-        futs = {client.submit(run_chunk, spec, definition, cells, pure=False): i
+        futs = {client.submit(run_chunk, spec, definition, cells, batch, pure=False): i
                 for i, cells in enumerate(chunks)}
         for fut in as_completed(list(futs)):
             finish(futs[fut], fut.result())

@@ -33,13 +33,16 @@ import jax.numpy as jnp
 import numpy as np
 
 from .errors import InputError, NumericalError
-from .integrate import solve, trajectory
+from .integrate import solve, trajectory, trajectory_batched
 from .problem import Problem, load_problem
 
 #: traces of the compiled integrators, per problem name (tests count recompilations with it)
 TRACES: collections.Counter = collections.Counter()
 
 RK4_CHUNK = 512  # fixed-step RK4 runs in chunks of this many steps (one compiled scan)
+#: batched RK4 (:func:`simulate_batch`): lanes whose step crosses a surface are re-stepped this
+#: many at a time (bench_scan: 2-4 is fastest for the bogie on 2 cores)
+BATCH_GROUP = 2
 
 
 # -- results -----------------------------------------------------------------------------------
@@ -175,6 +178,13 @@ def _compiled(problem: Problem, method: str, K: int, n_out: int, h: Callable):
                 xs, rec = trajectory(f, x0, RK4_CHUNK * hstep, pvec, RK4_CHUNK, "rk4", G,
                                      crossings=True)
                 return xs, rec
+
+            def run_batch(X0, hstep, P):
+                TRACES[name] += 1
+                return trajectory_batched(f, X0, RK4_CHUNK * hstep, P, RK4_CHUNK, "rk4", G,
+                                          group=BATCH_GROUP)
+            return {"run": jax.jit(run), "run_batch": jax.jit(run_batch),
+                    "rates": jax.jit(rates), "f": jax.jit(f)}
         return {"run": jax.jit(run), "rates": jax.jit(rates), "f": jax.jit(f)}
 
     return problem.cached(key, build)
@@ -221,6 +231,32 @@ def check_times(t_end, transient, who: str = "") -> tuple[float, float]:
     return t_end, transient
 
 
+def _setup(problem, t_end, transient, method, dt, rtol, atol, section, max_events, n_samples,
+           max_steps) -> dict:
+    """Validate the settings shared by :func:`simulate` and :func:`simulate_batch`."""
+    t_end, transient = check_times(t_end, transient)
+    if method not in ("dopri5", "rk4"):
+        raise InputError(f"method must be 'dopri5' or 'rk4', got {method!r}")
+    if method == "rk4" and (dt is None or not (math.isfinite(float(dt)) and float(dt) > 0)):
+        raise InputError("method='rk4' needs a fixed step dt > 0")
+    if not (rtol > 0 and atol > 0):
+        raise InputError("rtol and atol must be > 0")
+    if int(max_events) < 1 or int(n_samples) < 2:
+        raise InputError("max_events must be >= 1 and n_samples >= 2")
+    sec = _default_section(problem) if section is None else section
+    if (not isinstance(sec, tuple) or len(sec) != 2 or not callable(sec[0])
+            or sec[1] not in (-1, 0, 1)):
+        raise InputError("section must be a tuple (h(x, p), direction) with direction +1, -1 "
+                         "or 0 (both)")
+    h, sdir = sec
+    K, n_out = int(max_events), int(n_samples)
+    settings = dict(method=method, dt=dt, rtol=rtol, atol=atol, max_events=K, n_samples=n_out,
+                    max_steps=int(max_steps), section_direction=int(sdir))
+    return dict(t_end=t_end, transient=transient, h=h, sdir=sdir, K=K, n_out=n_out,
+                fns=_compiled(problem, method, K, n_out, h), settings=settings,
+                ts=np.linspace(0.0, t_end - transient, n_out))
+
+
 def simulate(problem, t_end: float, *, params: Mapping[str, float] | None = None, x0=None,
              transient: float = 0.0, method: str = "dopri5", dt: float | None = None,
              rtol: float = 1e-9, atol: float = 1e-12, section=None, max_events: int = 4096,
@@ -240,30 +276,14 @@ def simulate(problem, t_end: float, *, params: Mapping[str, float] | None = None
     problem = load_problem(problem)
     if params:
         problem = problem.with_params(**dict(params))
-    t_end, transient = check_times(t_end, transient)
-    if method not in ("dopri5", "rk4"):
-        raise InputError(f"method must be 'dopri5' or 'rk4', got {method!r}")
-    if method == "rk4" and (dt is None or not (math.isfinite(float(dt)) and float(dt) > 0)):
-        raise InputError("method='rk4' needs a fixed step dt > 0")
-    if not (rtol > 0 and atol > 0):
-        raise InputError("rtol and atol must be > 0")
-    if int(max_events) < 1 or int(n_samples) < 2:
-        raise InputError("max_events must be >= 1 and n_samples >= 2")
-    sec = _default_section(problem) if section is None else section
-    if (not isinstance(sec, tuple) or len(sec) != 2 or not callable(sec[0])
-            or sec[1] not in (-1, 0, 1)):
-        raise InputError("section must be a tuple (h(x, p), direction) with direction +1, -1 "
-                         "or 0 (both)")
-    h, sdir = sec
+    st = _setup(problem, t_end, transient, method, dt, rtol, atol, section, max_events,
+                n_samples, max_steps)
+    t_end, transient, fns, K, n_out, ts = (st[k] for k in ("t_end", "transient", "fns", "K",
+                                                          "n_out", "ts"))
     x0 = _initial_state(problem, x0)
     pvec = jnp.asarray(problem.param_vector(), dtype=jnp.float64)
-    K, n_out = int(max_events), int(n_samples)
-    fns = _compiled(problem, method, K, n_out, h)
     k_sec = len(problem.surface_names)
     T_main = t_end - transient
-    ts = np.linspace(0.0, T_main, n_out)
-    settings = dict(method=method, dt=dt, rtol=rtol, atol=atol, max_events=K, n_samples=n_out,
-                    max_steps=int(max_steps), section_direction=int(sdir))
 
     if method == "dopri5":
         args = (pvec, jnp.asarray(ts), jnp.asarray(rtol), jnp.asarray(atol),
@@ -297,11 +317,74 @@ def simulate(problem, t_end: float, *, params: Mapping[str, float] | None = None
         truncated = m > K
         stat = {0: "ok", 1: "max_steps", 2: "diverged"}[status]
         stats["n_crossings"] = m
+        lane = (xs, cr, x_end, t_reached, stat, stats, truncated)
     else:
-        xs, cr, x_end, t_reached, stat, stats, truncated = _run_rk4(
-            fns, problem, x0, pvec, float(dt), transient, t_end, ts, K)
+        hstep, n_steps = _rk4_grid(t_end, float(dt))
+        one = lambda X, hs, P: jax.tree_util.tree_map(lambda a: a[None],
+                                                      fns["run"](X[0], hs, P[0]))
+        X, recs, done = _rk4_lanes(one, np.asarray(x0)[None], hstep, pvec[None], n_steps)
+        lane = _rk4_lane(fns, problem, X[0], [r[0] for r in recs], done, n_steps, hstep,
+                         transient, t_end, ts, K, pvec)
+    return _assemble(problem, st, x0, pvec, *lane)
+
+
+def simulate_batch(problem, t_end: float, cells, *, transient: float = 0.0, dt: float,
+                   section=None, max_events: int = 4096, n_samples: int = 2001,
+                   batch: int | None = None, method: str = "rk4", rtol: float = 1e-9,
+                   atol: float = 1e-12, max_steps: int = 1_000_000) -> list:
+    """:func:`simulate` with fixed-step RK4 for many cells at once: ``cells`` is a list of
+    ``(params, x0)`` (``params`` a dict of overrides, ``x0`` as in :func:`simulate`).
+
+    The cells are integrated together with :func:`contin.integrate.trajectory_batched` (one
+    ``vmap``-style batch; lanes that cross a surface are re-stepped exactly as alone), in batches
+    of ``batch`` cells (default: all; a short last batch is padded so it does not recompile).
+    Returns one :class:`Trajectory` per cell, the same as :func:`simulate` with
+    ``method="rk4"`` gives for it (to rounding; ``rtol``, ``atol``, ``max_steps`` are
+    accepted for symmetry with :func:`simulate` and unused by fixed steps).  Only ``method="rk4"``: an adaptive
+    ``while_loop`` under ``vmap`` runs every lane as long as the slowest and selects whole
+    output buffers at every step (measured 12x slower than one cell at a time)."""
+    if method != "rk4":
+        raise InputError("simulate_batch integrates with fixed-step RK4 only (method='rk4'); "
+                         "run adaptive cells one by one with simulate()")
+    problem = load_problem(problem)
+    cells = list(cells)
+    if not cells:
+        return []
+    st = _setup(problem, t_end, transient, "rk4", dt, rtol, atol, section, max_events,
+                n_samples, max_steps)
+    t_end, transient, fns, K, ts = (st[k] for k in ("t_end", "transient", "fns", "K", "ts"))
+    probs, X0, P = [], [], []
+    for params, x0 in cells:
+        pr = problem.with_params(**dict(params)) if params else problem
+        probs.append(pr)
+        X0.append(_initial_state(pr, x0))
+        P.append(np.asarray(pr.param_vector(), dtype=float))
+    X0, P = np.array(X0), np.array(P)
+    B = len(cells) if batch is None else max(1, min(int(batch), len(cells)))
+    hstep, n_steps = _rk4_grid(t_end, float(dt))
+    out = []
+    for i in range(0, len(cells), B):
+        sl = slice(i, i + B)
+        x0b, pb = X0[sl], P[sl]
+        m = x0b.shape[0]
+        if m < B:   # pad with copies of the last cell: the compiled shape stays the same
+            x0b = np.concatenate([x0b, np.repeat(x0b[-1:], B - m, axis=0)])
+            pb = np.concatenate([pb, np.repeat(pb[-1:], B - m, axis=0)])
+        X, recs, done = _rk4_lanes(fns["run_batch"], x0b, hstep, jnp.asarray(pb), n_steps)
+        for j in range(m):
+            pv = jnp.asarray(pb[j])
+            lane = _rk4_lane(fns, probs[i + j], X[j], [r[j] for r in recs], done, n_steps,
+                             hstep, transient, t_end, ts, K, pv)
+            out.append(_assemble(probs[i + j], st, X0[i + j], pv, *lane))
+    return out
+
+
+def _assemble(problem, st, x0, pvec, xs, cr, x_end, t_reached, stat, stats, truncated):
+    """The :class:`Trajectory` of one run from its integration results."""
+    K, sdir, transient, t_end = st["K"], st["sdir"], st["transient"], st["t_end"]
+    k_sec = len(problem.surface_names)
     stat = "max_events" if (stat == "ok" and truncated) else stat
-    message = _message(problem, stat, t_reached, x_end, xs, K, settings)
+    message = _message(problem, stat, t_reached, x_end, xs, K, st["settings"])
     # exclude the section crossings in the wrong direction and any non-finite record
     good = np.all(np.isfinite(cr["x"]), axis=1) if len(cr["t"]) else np.zeros(0, bool)
     cr = {k: v[good] for k, v in cr.items()}
@@ -314,11 +397,11 @@ def simulate(problem, t_end: float, *, params: Mapping[str, float] | None = None
         impacts[name] = Impacts(cr["t"][sel], cr["x"][sel], cr["rate"][sel, j],
                                 cr["direction"][sel])
     return Trajectory(
-        problem=problem, params=dict(problem.params), t=transient + ts, x=xs,
+        problem=problem, params=dict(problem.params), t=transient + st["ts"], x=xs,
         section_times=cr["t"][on_sec], section_points=cr["x"][on_sec], impacts=impacts,
         crossings=cr, status=stat, message=message, t_end=t_end, transient=transient,
-        t_reached=t_reached, x_end=x_end, x0=x0, stats=stats, settings=settings,
-        _ctx={"fns": fns, "pvec": pvec, "h": h, "K": K, "n_out": n_out})
+        t_reached=t_reached, x_end=x_end, x0=x0, stats=stats, settings=st["settings"],
+        _ctx={"fns": st["fns"], "pvec": pvec, "h": st["h"], "K": K, "n_out": st["n_out"]})
 
 
 def _empty_crossings(n, k):
@@ -326,50 +409,62 @@ def _empty_crossings(n, k):
             "x": np.zeros((0, n)), "rate": np.zeros((0, k))}
 
 
-def _run_rk4(fns, problem, x0, pvec, dt, transient, t_end, ts, K):
-    """Fixed-step RK4 in chunks of :data:`RK4_CHUNK` steps of size ``h = dt`` (the last chunk
-    runs past ``t_end``; its extra steps are dropped)."""
+def _rk4_grid(t_end, dt):
+    """Steps of size ``h <= dt`` that end exactly on ``t_end``: ``(h, n_steps)``."""
     n_steps = int(math.ceil(t_end / dt - 1e-9))
-    hstep = t_end / n_steps
-    n_tr = int(round(transient / hstep))
-    x = jnp.asarray(x0)
-    X, recs, done = [np.asarray(x0)[None]], [], 0
+    return t_end / n_steps, n_steps
+
+
+def _rk4_lanes(run, X0, hstep, P, n_steps):
+    """Fixed-step RK4 of a batch of lanes in chunks of :data:`RK4_CHUNK` steps (``run``: the
+    batched chunk; the last chunk runs past the end, its extra steps are dropped).  Returns the
+    step points ``(B, steps + 1, n)``, the crossing records (time from t = 0, surface,
+    direction, state; leading axes ``(B, steps)``) and the steps done."""
+    x = jnp.asarray(X0)
+    X, recs, done = [np.asarray(X0)[:, None]], [], 0
     while done < n_steps:
-        xs, rec = fns["run"](x, jnp.asarray(hstep), pvec)
+        xs, rec = run(x, jnp.asarray(hstep), P)
         xs = np.asarray(xs)
         take = min(RK4_CHUNK, n_steps - done)
-        X.append(xs[1:take + 1])
-        r = [np.asarray(a)[:take] for a in rec]
-        r[0] = r[0] + (done + np.arange(take))[:, None] * hstep   # step start + dt
+        X.append(xs[:, 1:take + 1])
+        r = [np.asarray(a)[:, :take] for a in rec]
+        r[0] = r[0] + (done + np.arange(take))[None, :, None] * hstep   # step start + dt
         recs.append(r)
         done += take
-        x = jnp.asarray(xs[take])
-        if not np.all(np.isfinite(xs[take])):
+        x = jnp.asarray(xs[:, take])
+        if not np.any(np.all(np.isfinite(xs[:, take]), axis=1)):
             break
-    X = np.concatenate(X)
-    tgrid = np.arange(X.shape[0]) * hstep
+    return (np.concatenate(X, axis=1), [np.concatenate([r[i] for r in recs], axis=1)
+                                        for i in range(4)], done)
+
+
+def _rk4_lane(fns, problem, X, rec, done, n_steps, hstep, transient, t_end, ts, K, pvec):
+    """One lane of :func:`_rk4_lanes` as simulate's results: states on the output grid (linear
+    interpolation of the step points, dense enough for plots), the crossings after the
+    transient, the final state, the time reached and the status."""
     finite = np.all(np.isfinite(X), axis=1)
     last = int(np.argmin(finite)) - 1 if not finite.all() else X.shape[0] - 1
     stat = "ok" if (finite.all() and done >= n_steps) else "diverged"
+    tgrid = np.arange(X.shape[0]) * hstep
     t_reached = float(tgrid[max(last, 0)])
-    # output grid: linear interpolation of the step points (dense enough for plots)
     Xg = np.stack([np.interp(transient + ts, tgrid, X[:, i], right=np.nan)
                    for i in range(X.shape[1])], axis=1)
     Xg[transient + ts > t_reached + 1e-12 * max(1.0, t_end)] = np.nan
-    dtc = np.concatenate([r[0] for r in recs]).ravel()
-    sur = np.concatenate([r[1] for r in recs]).ravel()
-    dirn = np.concatenate([r[2] for r in recs]).ravel()
-    xc = np.concatenate([r[3] for r in recs]).reshape(-1, problem.n)
+    dtc, sur, dirn = (np.asarray(a).ravel() for a in rec[:3])
+    xc = np.asarray(rec[3]).reshape(-1, problem.n)
     keep = (sur >= 0) & (dtc >= transient) & np.all(np.isfinite(xc), axis=1)
     order = np.argsort(dtc[keep], kind="stable")
     dtc, sur, dirn, xc = dtc[keep][order], sur[keep][order], dirn[keep][order], xc[keep][order]
     m = len(dtc)
     truncated = m > K
     dtc, sur, dirn, xc = dtc[:K], sur[:K], dirn[:K], xc[:K]
-    rates = np.asarray(fns["rates"](jnp.asarray(xc), pvec)) if len(xc) else \
-        np.zeros((0, len(problem.surface_names) + 1))
+    # padded to K rows: one compiled shape whatever the number of crossings
+    pad = np.zeros((K, problem.n))
+    pad[:len(xc)] = xc
+    rates = np.asarray(fns["rates"](jnp.asarray(pad), pvec))[:len(xc)]
     cr = {"t": dtc, "surface": sur.astype(int), "direction": dirn, "x": xc, "rate": rates}
-    stats = {"n_steps": done, "step": hstep, "n_crossings": m}
+    stats = {"n_steps": done if finite.all() else max(last, 0), "step": hstep,
+             "n_crossings": m}
     return Xg, cr, X[max(last, 0)], t_reached, stat, stats, truncated
 
 

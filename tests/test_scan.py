@@ -99,13 +99,13 @@ def test_deadband_impacts():
 
 def _counting(monkeypatch):
     calls = []
-    real = scan_mod._run_cell
+    real = scan_mod._run_cells
 
-    def counted(problem, definition, p, x0):
-        calls.append((p["beta1"], p["beta2"]))
-        return real(problem, definition, p, x0)
+    def counted(problem, definition, items, batch):
+        calls.extend((p["beta1"], p["beta2"]) for p, _ in items)
+        return real(problem, definition, items, batch)
 
-    monkeypatch.setattr(scan_mod, "_run_cell", counted)
+    monkeypatch.setattr(scan_mod, "_run_cells", counted)
     return calls
 
 
@@ -273,3 +273,72 @@ def test_dask_unreachable_scheduler():
 def test_bad_scheduler_address():
     with pytest.raises(InputError, match="scheduler must be"):
         scan("bautin", BX, BY, mode="cells", scheduler="nowhere", **BKW)
+
+
+# -- the batched fixed-step path (method="rk4") --------------------------------------------------
+
+RK4 = dict(method="rk4", dt=0.02)
+
+
+def test_simulate_batch_equals_simulate():
+    """simulate_batch (all lanes stepping together, crossing lanes re-stepped alone) gives what
+    simulate(method="rk4") gives cell by cell: the same states to rounding and the same wall
+    crossings, including a padded short last batch (5 cells in batches of 2) and a cell that
+    diverges next to ones that do not."""
+    from contin.simulate import simulate_batch
+
+    cells = [({"mu": mu, "k": 1.5}, [0.3, 0.0]) for mu in (-0.2, 0.2, 0.6, 1.0)]
+    cells.append(({"mu": 0.6, "k": 1.5}, [1e200, 1e200]))   # overflows: diverged
+    batch = simulate_batch("hopf_deadband", 60.0, cells, transient=20.0, batch=2, **RK4)
+    assert len(batch) == 5
+    for (p, x0), tb in zip(cells, batch):
+        t1 = simulate("hopf_deadband", 60.0, params=p, x0=x0, transient=20.0, **RK4)
+        assert tb.status == t1.status and tb.params == t1.params
+        if t1.status != "ok":
+            assert t1.status == "diverged" and tb.message == t1.message
+            continue
+        np.testing.assert_allclose(tb.x, t1.x, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(tb.crossings["t"], t1.crossings["t"], rtol=0, atol=1e-12)
+        np.testing.assert_array_equal(tb.crossings["surface"], t1.crossings["surface"])
+        np.testing.assert_allclose(tb.impacts["wall"].velocity, t1.impacts["wall"].velocity,
+                                   rtol=1e-12, atol=1e-14)
+    assert len(batch[2].impacts["wall"].t) > 0       # mu = 0.6: the cycle hits the walls
+    with pytest.raises(InputError, match="RK4 only"):
+        simulate_batch("hopf_deadband", 1.0, cells, method="dopri5", dt=0.1)
+
+
+def test_batched_scan_matches_one_by_one():
+    """A batched RK4 scan in cells mode records, per cell, the classification and impacts of a
+    direct simulate + classify of that cell; in rows mode, each row is the sweep() of that row
+    (state carried over with the same kick), here on the Bautin normal form where the sweep
+    up keeps the origin in the bistable band, and the dead-band impacts per period."""
+    from contin.simulate import classify, sweep
+
+    kw = dict(t_end=160.0, transient=100.0, x0=[0.3, 0.0], progress=False, **RK4)
+    r = scan("hopf_deadband", ("mu", -0.2, 0.6, 3), ("k", 1.0, 2.0, 2), mode="cells", chunk=4,
+             **kw)
+    for iy, k in enumerate(r.y_values):
+        for ix, mu in enumerate(r.x_values):
+            tr = simulate("hopf_deadband", 160.0, params={"mu": mu, "k": k}, x0=[0.3, 0.0],
+                          transient=100.0, **RK4)
+            m = classify(tr)
+            assert r.type_code[iy, ix] == TYPE_CODES[m.type]
+            want = m.impacts.get("wall", math.nan) if m.type != "unidentified" else math.nan
+            assert r.impacts[iy, ix, 0] == want or (math.isnan(want)
+                                                    and math.isnan(r.impacts[iy, ix, 0]))
+            vmax = np.max(tr.impacts["wall"].velocity) if len(tr.impacts["wall"].t) else 0.0
+            assert abs(r.max_impact_velocity[iy, ix, 0] - vmax) <= 1e-12
+    assert r.impacts[1, 2, 0] == 2 and r.impacts[0, 0, 0] == 0
+    kwb = dict(BKW, **RK4)
+    rows = scan("bautin", BX, BY, mode="rows", chunk=3, **kwb)
+    for iy, b2 in enumerate(rows.y_values):
+        sw = sweep("bautin", "beta1", rows.x_values, kwb["t_end"], transient=kwb["transient"],
+                   x0=kwb["x0"], params={"beta2": b2}, **RK4)
+        assert [TYPE_CODES[m.type] for m in sw.motions] == list(rows.type_code[iy])
+        for ix, b1 in enumerate(rows.x_values):
+            want = _expected_bautin(b1, b2)
+            got = TYPE_NAMES_[rows.type_code[iy, ix]]
+            assert got == ("equilibrium" if want == "bistable" else want)
+
+
+TYPE_NAMES_ = {v: k for k, v in TYPE_CODES.items()}
