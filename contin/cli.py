@@ -447,7 +447,8 @@ def hopf_type_cmd(
 @app.command("plot")
 @_guard
 def plot_cmd(
-    files: List[str] = typer.Argument(..., help="branch file(s) (.h5)"),
+    files: List[str] = typer.Argument(..., help="branch file(s) (.h5), a scan file, or a sweep "
+                                      "file followed by branch files to overlay"),
     out: Optional[str] = typer.Option(None, "-o", "--output", help="figure file (.png)"),
     state: Optional[str] = typer.Option(None, "--state", help="state to draw (default: the one "
                                         "that varies most)"),
@@ -456,12 +457,36 @@ def plot_cmd(
                                         "switching surfaces on X drawn as lines"),
     at: Optional[str] = typer.Option(None, "--at", help="with --phase: parameter values "
                                      "(comma-separated; default: the special points)"),
+    maps: str = typer.Option("both", "--maps", help="scan files: patterns, impacts or both"),
 ):
     """Draw a bifurcation diagram (stable solid, unstable dashed, special points labelled), or
-    with --phase the phase portraits of orbits of a cycle branch."""
+    with --phase the phase portraits of orbits of a cycle branch.  A scan file gives its
+    pattern and maximum-impact-velocity maps; a sweep file its diagram (amplitude, section
+    points, impact velocities), with any branch files after it overlaid."""
     from .branch import load
     from .plot import plot_branch, plot_phase
 
+    kind = _file_kind(files[0])
+    if kind == "scan":
+        from .plot_scan import plot_scan
+        from .scan import load_scan
+
+        if len(files) > 1:
+            from .errors import InputError
+
+            raise InputError("plot: give one scan file")
+        out = out or os.path.splitext(files[0])[0] + ".png"
+        plot_scan(load_scan(files[0]), out, maps=maps)
+        print(f"figure written to {out}", file=sys.stderr)
+        return
+    if kind == "sweep":
+        from .plot_scan import plot_sweep
+        from .simulate import load_sweeps
+
+        out = out or os.path.splitext(files[0])[0] + ".png"
+        plot_sweep(load_sweeps(files[0]), [load(f) for f in files[1:]], out, state=state)
+        print(f"figure written to {out}", file=sys.stderr)
+        return
     branches = [load(f) for f in files]
     out = out or os.path.splitext(files[0])[0] + (".phase.png" if phase else ".png")
     if phase:
@@ -475,6 +500,20 @@ def plot_cmd(
     else:
         plot_branch(branches, out, state=state)
     print(f"figure written to {out}", file=sys.stderr)
+
+
+def _file_kind(path: str) -> str | None:
+    """The ``kind`` attribute of a contin HDF5 file (None if it has none)."""
+    import h5py
+
+    from .errors import InputError
+
+    try:
+        with h5py.File(path, "r") as h:
+            k = h.attrs.get("kind")
+    except OSError as e:
+        raise InputError(f"{path}: not a readable HDF5 file ({e})") from None
+    return None if k is None else str(k)
 
 
 @app.command("analyze")
@@ -621,24 +660,12 @@ def simulate_cmd(
     transient (equilibrium, periodic n with impacts per surface and the problem's n-p-q label,
     or unidentified with a quasi-periodic / chaotic hint)."""
     _enable_cache()
-    from .errors import InputError
     from .problem import load_problem
     from .simulate import classify, save_trajectory, simulate
 
     prob = load_problem(problem)
     params = _parse_sets(set_)
-    start = None
-    if x0:
-        if "=" in x0:
-            start = {}
-            for item in x0.split(","):
-                k, _, v = item.partition("=")
-                try:
-                    start[k.strip()] = float(v)
-                except ValueError:
-                    raise InputError(f"--x0 {item!r}: {v!r} is not a number") from None
-        else:
-            start = _parse_floats(x0, "--x0")
+    start = _parse_x0(x0)
     traj = simulate(prob, t_end, params=params, x0=start, transient=transient, method=method,
                     dt=dt, rtol=rtol)
     motion = classify(traj)
@@ -666,6 +693,24 @@ def simulate_cmd(
         console.print(f"status {traj.status}: {traj.message}" + (f"; file {out}" if out else ""))
     if traj.status != "ok":
         raise typer.Exit(1)
+
+
+def _parse_x0(text: Optional[str]):
+    """``--x0``: n comma-separated numbers, or NAME=VALUE,... over the problem's x0."""
+    from .errors import InputError
+
+    if not text:
+        return None
+    if "=" not in text:
+        return _parse_floats(text, "--x0")
+    start = {}
+    for item in text.split(","):
+        k, _, v = item.partition("=")
+        try:
+            start[k.strip()] = float(v)
+        except ValueError:
+            raise InputError(f"--x0 {item!r}: {v!r} is not a number") from None
+    return start
 
 
 def _parse_range(text: str, what: str):
@@ -697,10 +742,13 @@ def sweep_cmd(
     both: bool = typer.Option(False, "--both", help="sweep up and then down, and flag the "
                               "values where the two disagree (coexisting motions)"),
     set_: Optional[List[str]] = typer.Option(None, "--set", help="NAME=VALUE parameter override"),
-    x0: Optional[str] = typer.Option(None, "--x0", help="initial state (n comma-separated "
-                                     "numbers)"),
+    x0: Optional[str] = typer.Option(None, "--x0", help="initial state: n comma-separated "
+                                     "numbers, or NAME=VALUE,... over the problem's x0"),
     kick: float = typer.Option(1e-6, "--kick", help="relative perturbation of the state carried "
                                "from one value to the next"),
+    method: str = typer.Option("dopri5", "--method", help="dopri5 (adaptive) or rk4 (fixed "
+                               "step, --dt)"),
+    dt: Optional[float] = typer.Option(None, "--dt", help="RK4 step"),
     out: Optional[str] = typer.Option(None, "-o", "--output", help="sweep file (.h5)"),
     as_json: bool = typer.Option(False, "--json", help="print one JSON object on stdout"),
 ):
@@ -708,22 +756,23 @@ def sweep_cmd(
     (the seed's speed sweeps), the motion classified at each value."""
     _enable_cache()
     from .problem import load_problem
-    from .simulate import coexistence, sweep
+    from .simulate import coexistence, save_sweeps, sweep
 
     prob = load_problem(problem)
     name, values = _parse_range(over, "--over")
     prob.check_param(name)
     params = _parse_sets(set_)
-    start = _parse_floats(x0, "--x0") if x0 else None
+    start = _parse_x0(x0)
+    opts = dict(method=method, dt=dt)
     up = sweep(prob, name, values, t_end, transient=transient, x0=start, params=params,
-               kick=kick)
+               kick=kick, **opts)
     runs = {"up": up}
     if both:
         runs["down"] = sweep(prob, name, values[::-1], t_end, transient=transient,
-                             x0=up.x_end, params=params, kick=kick)
+                             x0=up.x_end, params=params, kick=kick, **opts)
     flags = coexistence(up, runs["down"]) if both else None
     if out:
-        _save_sweeps(out, prob, name, runs, flags)
+        save_sweeps(out, prob, runs, flags)
     summary = {"kind": "sweep", "problem": prob.name, "param": name, "file": out,
                **{k: r.summary() for k, r in runs.items()}}
     if flags is not None:
@@ -745,34 +794,75 @@ def sweep_cmd(
                           + (", ".join(f"{v:.6g}" for v, f in zip(values, flags) if f) or "—"))
 
 
-def _save_sweeps(path, prob, name, runs, flags):
-    import h5py
+@app.command("scan")
+@_guard
+def scan_cmd(
+    problem: str = typer.Argument(..., help="problem (file, module:attr or built-in name)"),
+    x: str = typer.Option(..., "--x", help="columns: NAME=LO:HI:COUNT, e.g. v=70:170:400"),
+    y: str = typer.Option(..., "--y", help="rows: NAME=LO:HI:COUNT, e.g. mu=0.1:0.2:400"),
+    t_end: float = typer.Option(..., "--t-end", help="time simulated per cell"),
+    transient: float = typer.Option(0.0, "--transient", help="unrecorded part of each cell"),
+    mode: str = typer.Option("rows", "--mode", help="rows: each row a sweep in x with the "
+                             "state carried over (the seed's way); cells: every cell from x0"),
+    direction: str = typer.Option("up", "--direction", help="rows mode: sweep x up or down"),
+    set_: Optional[List[str]] = typer.Option(None, "--set", help="NAME=VALUE parameter override"),
+    x0: Optional[str] = typer.Option(None, "--x0", help="initial state: n comma-separated "
+                                     "numbers, or NAME=VALUE,... over the problem's x0"),
+    method: str = typer.Option("rk4", "--method", help="rk4 (fixed step --dt, batched) or "
+                               "dopri5 (adaptive, cell by cell)"),
+    dt: Optional[float] = typer.Option(None, "--dt", help="RK4 step"),
+    rtol: float = typer.Option(1e-9, "--rtol", help="dopri5 tolerance"),
+    kick: float = typer.Option(1e-6, "--kick", help="rows mode: relative perturbation of the "
+                               "carried state"),
+    chunk: Optional[int] = typer.Option(None, "--chunk", help="cells (cells mode) or rows "
+                                        "(rows mode) per chunk: the batch width, and what an "
+                                        "interruption can lose"),
+    scheduler: Optional[str] = typer.Option(None, "--scheduler", help="run chunks as dask "
+                                            "tasks: 'local' (a LocalCluster) or a scheduler "
+                                            "address tcp://host:port"),
+    workers: Optional[int] = typer.Option(None, "--workers", help="LocalCluster workers"),
+    timeout: float = typer.Option(5.0, "--timeout", help="seconds a scheduler has to answer"),
+    out: str = typer.Option(..., "-o", "--output", help="scan file (.h5), written after every "
+                            "chunk; an existing file of the same scan is resumed"),
+    quiet: bool = typer.Option(False, "--quiet", help="no progress lines on stderr"),
+    as_json: bool = typer.Option(False, "--json", help="print one JSON object on stdout"),
+):
+    """A two-parameter map by simulation: every cell classified (equilibrium, periodic n with
+    impacts, the problem's n-p-q label, unidentified) with its largest impact velocity per
+    surface.  Resumable: run the same command again after an interruption."""
+    _enable_cache()
+    import time
 
-    from . import __version__
+    from .problem import load_problem
+    from .scan import scan, scan_summary
 
-    tmp = path + ".tmp"
-    with h5py.File(tmp, "w") as h:
-        h.attrs["contin_version"] = __version__
-        h.attrs["kind"] = "sweep"
-        h.attrs["problem"] = prob.name
-        h.attrs["param"] = name
-        h.attrs["params"] = json.dumps(prob.params)
-        h.attrs["state_names"] = json.dumps(list(prob.state_names))
-        for k, r in runs.items():
-            g = h.create_group(k)
-            g.create_dataset("values", data=r.values)
-            g.create_dataset("amplitude", data=r.amplitude)
-            g.attrs["motions"] = json.dumps([m.to_dict() for m in r.motions])
-            sec = g.create_group("section")
-            for i, P in enumerate(r.section):
-                sec.create_dataset(f"{i:05d}", data=np.asarray(P, float))
-            for surf, vs in r.impact_velocity.items():
-                s = g.create_group(f"impact_velocity/{surf}")
-                for i, v in enumerate(vs):
-                    s.create_dataset(f"{i:05d}", data=np.asarray(v, float))
-        if flags is not None:
-            h.create_dataset("coexistence", data=np.asarray(flags, dtype=bool))
-    os.replace(tmp, path)
+    prob = load_problem(problem)
+    xn, xv = _parse_range(x, "--x")
+    yn, yv = _parse_range(y, "--y")
+    xs, ys = (xn, float(xv[0]), float(xv[-1]), len(xv)), (yn, float(yv[0]), float(yv[-1]),
+                                                          len(yv))
+    opts = {"method": method, "dt": dt}
+    if method != "rk4":
+        opts = {"method": method, "rtol": rtol}
+    t0 = time.perf_counter()
+    res = scan(prob, xs, ys, t_end=t_end, transient=transient, mode=mode, direction=direction,
+               x0=_parse_x0(x0), params=_parse_sets(set_), path=out, chunk=chunk,
+               scheduler=scheduler, progress=not quiet, kick=kick, timeout=timeout,
+               n_workers=workers, **opts)
+    summary = scan_summary(res)
+    summary.update(file=out, elapsed_s=round(time.perf_counter() - t0, 3))
+    if as_json:
+        from .branch import _jsonable
+
+        print(json.dumps(_jsonable(summary)))
+    else:
+        console = _console()
+        console.print(f"{prob.name}: {summary['done']}/{summary['cells']} cells, "
+                      f"{summary['failed']} failed; file {out}")
+        for key, counts in summary["patterns"].items():
+            console.print(f"{key}: " + ", ".join(f"{k} {v}" for k, v in counts.items()))
+    if summary["failed"]:
+        _err(f"{summary['failed']} cell(s) failed; first: {summary['first_failure']}")
 
 
 @app.command("info")

@@ -181,6 +181,14 @@ class Problem:
     def surface_names(self) -> tuple[str, ...]:
         return tuple(self.surfaces)
 
+    @property
+    def impact_surface_names(self) -> tuple[str, ...]:
+        """The surfaces whose crossings are physical impacts (walls, flanges): those defined one
+        by one.  A vector-valued group (the bogie's creep saturation switches) marks where the
+        field changes form, not a contact, and is left out of impact maps and diagrams."""
+        return tuple(n for names, _, vector in self._surface_groups if not vector
+                     for n in names)
+
     def outside_bounds(self, lo, hi, margin: float = 0.0) -> str | None:
         """A message when the state range ``[lo, hi]`` (per state) leaves ``bounds`` (shrunk by
         ``margin`` of their width on each side), else None."""

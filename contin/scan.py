@@ -32,7 +32,8 @@ path.  ``benchmarks/bench_scan.py`` measures both.
 
 File schema (``kind = "scan"``): attributes ``contin_version``, ``kind``, ``definition`` (JSON:
 problem, params, x, y, mode, direction, t_end, transient, x0, simulate, classify, kick), and
-``surfaces`` (JSON list); datasets (shape ``(ny, nx)`` unless noted) ``x_values (nx,)``,
+``surfaces`` and ``impact_surfaces`` (JSON lists; the latter are the impact maps' surfaces,
+``Problem.impact_surface_names``); datasets (shape ``(ny, nx)`` unless noted) ``x_values (nx,)``,
 ``y_values (ny,)``, ``done`` (bool), ``type_code`` (int8, :data:`TYPE_CODES`), ``n`` (int, 0 when
 not periodic), ``period`` (float, NaN when not periodic), ``impacts (ny, nx, k)`` (entering
 crossings per ``n`` periods, NaN when not periodic or equilibrium), ``max_impact_velocity (ny, nx,
@@ -42,6 +43,7 @@ k)`` (0 without impacts, NaN for failed/pending cells), ``label``, ``hint``, ``s
 
 from __future__ import annotations
 
+import collections
 import dataclasses
 import inspect
 import json
@@ -100,6 +102,8 @@ class ScanResult:
     status: np.ndarray
     reason: np.ndarray
     path: str | None = None
+    #: the surfaces that are impacts (``Problem.impact_surface_names``): the maps draw these
+    impact_surfaces: list = dataclasses.field(default_factory=list)
 
     @property
     def shape(self):
@@ -141,6 +145,73 @@ class ScanResult:
                 return False
         return all(np.array_equal(getattr(self, k).astype(str), getattr(other, k).astype(str))
                    for k in ("label", "hint", "status", "reason"))
+
+
+    def patterns(self) -> dict:
+        """The pattern map(s): {key: (ny, nx) array of class names}.  With the problem's labels
+        (the bogie: one key per wheelset, classes its n-p-q) one map per label key, else one map
+        ``"motion"`` with periodic classes ``"P<n>"`` and their impacts per surface.  Every map
+        also has ``"SHM"`` (the motion settles on the equilibrium — the seed's "stable hunting
+        motion"), ``"unidentified"``, ``"failed"`` and ``"pending"``."""
+        keys = []
+        for lab in self.label.ravel():
+            if lab:
+                keys = sorted(json.loads(lab))
+                break
+        keys = keys or ["motion"]
+        out = {k: np.full(self.shape, "pending", dtype=object) for k in keys}
+        for iy, ix in np.ndindex(*self.shape):
+            t = TYPE_NAMES[int(self.type_code[iy, ix])]
+            lab = self.labels(iy, ix)
+            for k in keys:
+                if t == "equilibrium":
+                    c = "SHM"
+                elif t == "periodic":
+                    if lab is not None and k in lab:
+                        c = str(lab[k])
+                    else:
+                        imp = [f"{s} {_num(self.impacts[iy, ix, j])}"
+                               for j, s in enumerate(self.surfaces)
+                               if self.impacts[iy, ix, j] > 0]
+                        c = f"P{int(self.n[iy, ix])}" + (f" ({', '.join(imp)})" if imp else "")
+                else:
+                    c = t
+                out[k][iy, ix] = c
+        return out
+
+
+def _num(v):
+    v = float(v)
+    return str(int(v)) if v.is_integer() else f"{v:g}"
+
+
+def scan_summary(res: ScanResult) -> dict:
+    """The ``contin scan --json`` object: the grid, counts per motion type and per pattern
+    class (per map), hints, the largest impact velocity per surface and the first failure."""
+    d = res.definition
+    axis = lambda a: {"param": a[0], "lo": a[1], "hi": a[2], "count": a[3]}
+    types = collections.Counter(str(t) for t in res.type.ravel())
+    pats = {k: dict(collections.Counter(v.ravel().tolist()).most_common())
+            for k, v in res.patterns().items()}
+    hints = collections.Counter(str(h) for h in res.hint[res.type_code == TYPE_CODES[
+        "unidentified"]].ravel())
+    vmax = {}
+    for j, s in enumerate(res.surfaces):
+        if s not in res.impact_surfaces:
+            continue
+        v = res.max_impact_velocity[..., j]
+        vmax[s] = float(np.nanmax(v)) if np.any(np.isfinite(v)) else None
+    bad = np.argwhere(res.failed)
+    first = None
+    if len(bad):
+        iy, ix = bad[0]
+        first = (f"{res.x_param}={res.x_values[ix]:.6g}, {res.y_param}={res.y_values[iy]:.6g}: "
+                 f"{res.status[iy, ix]}: {res.reason[iy, ix]}")
+    return {"kind": "scan", "problem": d["problem"], "x": axis(d["x"]), "y": axis(d["y"]),
+            "mode": d["mode"], "direction": d["direction"], "cells": int(res.done.size),
+            "done": int(res.done.sum()), "failed": int(res.failed.sum()), "types": dict(types),
+            "patterns": pats, "hints": dict(hints), "max_impact_velocity": vmax,
+            "first_failure": first}
 
 
 def _f(v):
@@ -378,6 +449,7 @@ def save_scan(res: ScanResult, path: str) -> None:
         h.attrs["kind"] = "scan"
         h.attrs["definition"] = json.dumps(res.definition, sort_keys=True)
         h.attrs["surfaces"] = json.dumps(res.surfaces)
+        h.attrs["impact_surfaces"] = json.dumps(res.impact_surfaces)
         for k in ("x_values", "y_values", "done", "type_code", "n", "period", "impacts",
                   "max_impact_velocity"):
             h.create_dataset(k, data=getattr(res, k))
@@ -400,6 +472,7 @@ def load_scan(path: str) -> ScanResult:
             raise InputError(f"{path}: not a scan file (kind = {h.attrs.get('kind')!r})")
         d = json.loads(h.attrs["definition"])
         res = _empty(d, h["x_values"][()], h["y_values"][()], json.loads(h.attrs["surfaces"]))
+        res.impact_surfaces = json.loads(h.attrs.get("impact_surfaces", h.attrs["surfaces"]))
         for k in ("done", "type_code", "n", "period", "impacts", "max_impact_velocity"):
             setattr(res, k, h[k][()])
         for k in ("label", "hint", "status", "reason"):
@@ -500,6 +573,7 @@ def scan(problem, x=("v", 0.0, 1.0, 2), y=("mu", 0.0, 1.0, 2), *, t_end: float,
         res = old
     if res is None:
         res = _empty(definition, xv, yv, surfaces)
+    res.impact_surfaces = list(problem.impact_surface_names)
     res.path = path
     chunks = _chunks(definition, res.done, int(chunk))
     total = int(res.done.size)

@@ -25,7 +25,9 @@ from __future__ import annotations
 
 import collections
 import dataclasses
+import json
 import math
+import os
 from typing import Callable, Mapping
 
 import jax
@@ -718,6 +720,9 @@ class Sweep:
     impact_velocity: dict
     status: list
     x_end: np.ndarray | None = None  # the state the sweep ended in (a return sweep starts there)
+    #: per surface, per value: ±1 per impact, the sign of the state the surface depends on most
+    #: (``|y_w| − η``: +1 the left flange y_w > 0, −1 the right one)
+    impact_side: dict = dataclasses.field(default_factory=dict)
 
     def summary(self) -> list:
         return [dict(m.to_dict(), **{self.param: float(v)})
@@ -742,6 +747,7 @@ def sweep(problem, param: str, values, t_end: float, *, transient: float = 0.0, 
     state = None if x0 is None else x0
     motions, amps, secs, status = [], [], [], []
     vel = {k: [] for k in problem.surface_names}
+    side = {k: [] for k in problem.surface_names}
     for v in vals:
         p = dict(base)
         p[param] = float(v)
@@ -755,6 +761,8 @@ def sweep(problem, param: str, values, t_end: float, *, transient: float = 0.0, 
         for k in vel:
             vel[k].append(np.asarray(traj.impacts[k].velocity) if k in traj.impacts
                           else np.zeros(0))
+            side[k].append(impact_side(problem, k, traj.impacts[k].x, traj._ctx["pvec"])
+                           if k in traj.impacts else np.zeros(0))
         if not traj.ok:
             state = None  # restart from the problem's x0 after a failed run
             continue
@@ -762,7 +770,94 @@ def sweep(problem, param: str, values, t_end: float, *, transient: float = 0.0, 
         state[0] += kick * max(1.0, float(np.max(np.abs(state))))
     direction = "up" if vals.size < 2 or vals[-1] >= vals[0] else "down"
     return Sweep(param, vals, direction, motions, np.array(amps), secs, vel, status,
-                 None if state is None else np.asarray(state, float))
+                 None if state is None else np.asarray(state, float), side)
+
+
+def impact_side(problem: Problem, surface: str, xs, pvec) -> np.ndarray:
+    """±1 per impact state ``xs (m, n)`` on ``surface``: the sign of the state ``x_i`` the
+    surface depends on most (largest ``|∂g/∂x_i|``) times the sign of that derivative; for
+    ``|y| − η`` this is the sign of ``y`` (which wall), for ``x − η`` always +1."""
+    xs = np.asarray(xs, float).reshape(-1, problem.n)
+    if not len(xs):
+        return np.zeros(0)
+    j = problem.surface_names.index(surface)
+    grad = problem.cached("simulate_surface_grad", lambda: jax.jit(jax.vmap(
+        jax.jacfwd(problem.g), in_axes=(0, None))))
+    G = np.asarray(grad(jnp.asarray(xs), pvec))[:, j, :]      # (m, n)
+    i = np.argmax(np.abs(G), axis=1)
+    r = np.arange(len(xs))
+    return np.sign(G[r, i]) * np.where(xs[r, i] != 0, np.sign(xs[r, i]), 1.0)
+
+
+def save_sweeps(path: str, problem: Problem, runs: Mapping[str, Sweep], flags=None) -> None:
+    """Write sweeps (``{"up": Sweep, "down": Sweep}``) to HDF5 (``kind = "sweep"``), atomically.
+
+    Schema: attributes ``contin_version``, ``kind``, ``problem``, ``param``, ``params`` (JSON),
+    ``state_names``, ``impact_surfaces`` (JSON); a group per run with ``values``, ``amplitude``
+    (values × states), attribute ``motions`` (JSON list of :meth:`Motion.to_dict`), and groups
+    ``section/<i>`` (points × states), ``impact_velocity/<surface>/<i>``,
+    ``impact_side/<surface>/<i>`` (per value ``i``, 5 digits); ``coexistence`` (bool per value of
+    the first run) when both directions ran."""
+    import h5py
+
+    from . import __version__
+
+    tmp = f"{path}.tmp{os.getpid()}"
+    with h5py.File(tmp, "w") as h:
+        h.attrs["contin_version"] = __version__
+        h.attrs["kind"] = "sweep"
+        h.attrs["problem"] = problem.name
+        h.attrs["param"] = next(iter(runs.values())).param
+        h.attrs["params"] = json.dumps(problem.params)
+        h.attrs["state_names"] = json.dumps(list(problem.state_names))
+        h.attrs["impact_surfaces"] = json.dumps(list(problem.impact_surface_names))
+        for k, r in runs.items():
+            g = h.create_group(k)
+            g.create_dataset("values", data=r.values)
+            g.create_dataset("amplitude", data=r.amplitude)
+            g.attrs["motions"] = json.dumps([m.to_dict() for m in r.motions])
+            g.attrs["status"] = json.dumps(list(r.status))
+            for i, P in enumerate(r.section):
+                g.create_dataset(f"section/{i:05d}", data=np.asarray(P, float))
+            for name, per in (("impact_velocity", r.impact_velocity),
+                              ("impact_side", r.impact_side)):
+                for surf, vs in per.items():
+                    for i, v in enumerate(vs):
+                        g.create_dataset(f"{name}/{surf}/{i:05d}", data=np.asarray(v, float))
+        if flags is not None:
+            h.create_dataset("coexistence", data=np.asarray(flags, dtype=bool))
+    os.replace(tmp, path)
+
+
+def load_sweeps(path: str) -> dict:
+    """Read a sweep file: ``{"problem", "param", "params", "state_names", "impact_surfaces",
+    "runs": {name: {"values", "amplitude", "motions", "status", "section" (list),
+    "impact_velocity" / "impact_side" ({surface: list})}}, "coexistence"}``."""
+    import h5py
+
+    with h5py.File(path, "r") as h:
+        if h.attrs.get("kind") != "sweep":
+            raise InputError(f"{path}: not a sweep file (kind = {h.attrs.get('kind')!r})")
+        out = {"problem": str(h.attrs["problem"]), "param": str(h.attrs["param"]),
+               "params": json.loads(h.attrs["params"]),
+               "state_names": json.loads(h.attrs["state_names"]),
+               "impact_surfaces": json.loads(h.attrs.get("impact_surfaces", "[]")),
+               "coexistence": h["coexistence"][()] if "coexistence" in h else None, "runs": {}}
+        for k in ("up", "down"):
+            if k not in h:
+                continue
+            g = h[k]
+            n = len(g["values"])
+            series = lambda name: {s: [g[f"{name}/{s}/{i:05d}"][()] for i in range(n)]
+                                   for s in (g[name] if name in g else {})}
+            out["runs"][k] = {
+                "values": g["values"][()], "amplitude": g["amplitude"][()],
+                "motions": json.loads(g.attrs["motions"]),
+                "status": json.loads(g.attrs.get("status", "[]")),
+                "section": [g[f"section/{i:05d}"][()] for i in range(n)],
+                "impact_velocity": series("impact_velocity"),
+                "impact_side": series("impact_side")}
+    return out
 
 
 def coexistence(up: Sweep, down: Sweep, rel: float = 1e-2, atol: float = 1e-6) -> np.ndarray:

@@ -1,0 +1,205 @@
+"""Figures of brute-force results: two-parameter pattern maps and maximum-impact-velocity maps of
+a scan (the seed's Figures 4 and 7), and sweep diagrams — amplitude, Poincaré section points and
+impact velocities against the parameter (Figures 5, 8, 12, 14) — with the continuation branches
+of the same problem overlaid (stable solid, unstable dashed).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .errors import InputError
+
+#: fixed colours of the classes that are not a periodic pattern (SHM red as in the seed's Fig. 4)
+FIXED = {"SHM": "#d62728", "unidentified": "0.6", "failed": "k", "pending": "w"}
+PALETTE = ["#1f77b4", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#17becf",
+           "#bcbd22", "#aec7e8", "#98df8a", "#ffbb78", "#c5b0d5", "#c49c94", "#f7b6d2",
+           "#9edae5", "#dbdb8d", "#393b79", "#637939", "#8c6d31", "#843c39"]
+#: sweep directions: the seed draws v increasing in black and decreasing in magenta
+DIRECTION_COLORS = {"up": "k", "down": "m"}
+#: impact sides: the seed's blue (left, y > 0) and red (right, y < 0)
+SIDE_COLORS = {1.0: "tab:blue", -1.0: "tab:red"}
+
+
+def _order(classes) -> list:
+    """Periodic classes by period count, then by name; the fixed classes last."""
+    per = sorted({c for c in classes if c not in FIXED},
+                 key=lambda c: (int(c.split("-")[0]) if c.split("-")[0].isdigit() else 99, c))
+    return per + [c for c in FIXED if c in set(classes)]
+
+
+def class_colors(classes) -> dict:
+    """One colour per class, stable across the maps of one figure."""
+    out, k = {}, 0
+    for c in _order(classes):
+        if c in FIXED:
+            out[c] = FIXED[c]
+        else:
+            out[c] = PALETTE[k % len(PALETTE)]
+            k += 1
+    return out
+
+
+def _edges(v):
+    v = np.asarray(v, float)
+    if v.size == 1:
+        return np.array([v[0] - 0.5, v[0] + 0.5])
+    mid = 0.5 * (v[1:] + v[:-1])
+    return np.concatenate([[2 * v[0] - mid[0]], mid, [2 * v[-1] - mid[-1]]])
+
+
+def plot_scan(res, path: str | None = None, maps: str = "both", title: str | None = None):
+    """Pattern map(s) (one colour per class, legend with the class names) and contour maps of
+    the largest impact velocity per impact surface (NaN cells — failed, pending — left blank).
+    ``maps``: ``"patterns"``, ``"impacts"`` or ``"both"``.  Returns the figure."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import ListedColormap
+    from matplotlib.patches import Patch
+
+    if maps not in ("patterns", "impacts", "both"):
+        raise InputError(f"maps must be 'patterns', 'impacts' or 'both', got {maps!r}")
+    pats = res.patterns() if maps != "impacts" else {}
+    surfs = [s for s in res.impact_surfaces if s in res.surfaces] if maps != "patterns" else []
+    n_cols = max(len(pats), len(surfs), 1)
+    n_rows = (1 if pats else 0) + (1 if surfs else 0)
+    if n_rows == 0:
+        raise InputError("the scan has no pattern and no impact surface to draw")
+    fig, axes = plt.subplots(n_rows, n_cols, figsize=(6.2 * n_cols, 4.6 * n_rows),
+                             squeeze=False, constrained_layout=True)
+    xe, ye = _edges(res.x_values), _edges(res.y_values)
+    row = 0
+    if pats:
+        allc = [c for v in pats.values() for c in v.ravel()]
+        colors = class_colors(allc)
+        names = list(colors)
+        cmap = ListedColormap([colors[c] for c in names])
+        for j, (key, grid) in enumerate(pats.items()):
+            ax = axes[row, j]
+            idx = np.vectorize(names.index)(grid).astype(float)
+            ax.pcolormesh(xe, ye, idx, cmap=cmap, vmin=-0.5, vmax=len(names) - 0.5,
+                          shading="flat")
+            ax.set_title(f"{key.replace('_', ' ')}: motion patterns")
+            ax.set_xlabel(res.x_param)
+            ax.set_ylabel(res.y_param)
+            present = [c for c in names if np.any(grid == c)]
+            ax.legend(handles=[Patch(facecolor=colors[c], edgecolor="0.3", label=c)
+                               for c in present], fontsize=7, loc="upper left",
+                      bbox_to_anchor=(1.0, 1.0), frameon=False)
+        for j in range(len(pats), n_cols):
+            axes[row, j].set_visible(False)
+        row += 1
+    if surfs:
+        for j, s in enumerate(surfs):
+            ax = axes[row, j]
+            V = res.max_impact_velocity[..., res.surfaces.index(s)]
+            Vm = np.ma.masked_invalid(V)
+            if np.ma.count(Vm) and np.nanmax(V) > 0:
+                levels = np.linspace(0.0, float(np.nanmax(V)), 12)
+                if res.x_values.size > 1 and res.y_values.size > 1:
+                    cs = ax.contourf(res.x_values, res.y_values, Vm, levels=levels,
+                                     cmap="viridis")
+                    ax.contour(res.x_values, res.y_values, Vm, levels=levels[1::2],
+                               colors="k", linewidths=0.4)
+                else:
+                    cs = ax.pcolormesh(xe, ye, Vm, cmap="viridis", shading="flat")
+                fig.colorbar(cs, ax=ax, label=f"max impact velocity on {s}")
+            else:
+                ax.text(0.5, 0.5, f"no impacts on {s}", ha="center", va="center",
+                        transform=ax.transAxes)
+            ax.set_title(f"{s}: largest impact velocity")
+            ax.set_xlabel(res.x_param)
+            ax.set_ylabel(res.y_param)
+        for j in range(len(surfs), n_cols):
+            axes[row, j].set_visible(False)
+    fig.suptitle(title or f"{res.definition['problem']}: scan over ({res.x_param}, "
+                 f"{res.y_param}), {res.definition['mode']} mode"
+                 + (f" ({res.definition['direction']})" if res.definition["mode"] == "rows"
+                    else ""))
+    if path:
+        fig.savefig(path, dpi=130)
+        plt.close(fig)
+    return fig
+
+
+def _branch_curve(branch, i: int):
+    """The continuation counterpart of a sweep's amplitude ``max |x_i|``: the cycles' stored
+    amplitude, or ``|x_i|`` of an equilibrium."""
+    if branch.kind == "cycles":
+        return np.asarray(branch.amplitude)[:, i]
+    return np.abs(np.asarray(branch.x)[:, i])
+
+
+def plot_sweep(data: dict, branches=(), path: str | None = None, state: str | None = None,
+               title: str | None = None):
+    """A sweep diagram from :func:`contin.simulate.load_sweeps`: (a) the amplitude ``max |x|``
+    of ``state`` per value, with the continuation ``branches`` (equilibria and cycles of the
+    same problem and parameter) overlaid, stable solid and unstable dashed; (b) the Poincaré
+    section points of ``state``; then one panel per impact surface with the impact velocities
+    (blue: positive side, red: negative side).  Sweeps up in black, down in magenta."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .plot import _draw
+
+    names = data["state_names"]
+    if state is None:
+        amp = np.concatenate([r["amplitude"] for r in data["runs"].values()])
+        state = names[int(np.nanargmax(np.nanmax(amp, axis=0)))] if amp.size else names[0]
+    if state not in names:
+        raise InputError(f"--state {state!r}: the sweep's states are {', '.join(names)}")
+    i = names.index(state)
+    for b in branches:
+        if b.problem_name != data["problem"] or b.param != data["param"]:
+            raise InputError(f"branch of {b.problem_name!r} in {b.param!r} cannot be overlaid on "
+                             f"a sweep of {data['problem']!r} in {data['param']!r}")
+    surfs = [s for s in data["impact_surfaces"]
+             if any(s in r["impact_velocity"] for r in data["runs"].values())]
+    n = 2 + len(surfs)
+    fig, axes = plt.subplots(n, 1, figsize=(8, 2.6 * n), sharex=True, squeeze=False,
+                             constrained_layout=True)
+    axes = axes[:, 0]
+    param = data["param"]
+    for k, r in data["runs"].items():
+        c = DIRECTION_COLORS.get(k, "k")
+        axes[0].plot(r["values"], r["amplitude"][:, i], "o", ms=3, color=c,
+                     label=f"simulation, {param} {'increasing' if k == 'up' else 'decreasing'}")
+        for v, P in zip(r["values"], r["section"]):
+            P = np.asarray(P).reshape(-1, len(names))
+            if len(P):
+                axes[1].plot(np.full(len(P), v), P[:, i], ",", color=c, ms=1)
+                axes[1].plot(np.full(len(P), v), P[:, i], ".", color=c, ms=1.5)
+        for ax, s in zip(axes[2:], surfs):
+            for v, vel, side in zip(r["values"], r["impact_velocity"].get(s, []),
+                                    r["impact_side"].get(s, [])):
+                vel, side = np.asarray(vel), np.asarray(side)
+                if vel.size == 0:
+                    continue
+                if side.size != vel.size:
+                    side = np.ones_like(vel)
+                for sg, col in SIDE_COLORS.items():
+                    sel = side == sg
+                    if np.any(sel):
+                        ax.plot(np.full(sel.sum(), v), vel[sel], ".", ms=1.5,
+                                color=col if len(data["runs"]) == 1 or k == "up" else
+                                ("tab:cyan" if sg > 0 else "tab:orange"))
+    for b in branches:
+        col = "tab:green" if b.kind == "equilibria" else "tab:purple"
+        _draw(axes[0], np.asarray(b.values), _branch_curve(b, i), np.asarray(b.stable), col,
+              label=f"continuation: {b.kind}")
+    axes[0].set_ylabel(f"max |{state}|")
+    axes[0].legend(fontsize=7, loc="best")
+    axes[1].set_ylabel(f"{state} on the section")
+    for ax, s in zip(axes[2:], surfs):
+        ax.set_ylabel(f"impact velocity\n{s}")
+    axes[-1].set_xlabel(param)
+    fig.suptitle(title or f"{data['problem']}: sweep in {param}"
+                 + (" (stable continuation solid, unstable dashed)" if branches else ""))
+    if path:
+        fig.savefig(path, dpi=130)
+        plt.close(fig)
+    return fig
