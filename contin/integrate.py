@@ -173,33 +173,37 @@ def event_step(f: Callable, g: Callable, x, sides, h, args, method: str = "rk4",
             frac = jnp.where(crossed, g0 / jnp.where(g0 == ge, 1.0, g0 - ge), jnp.inf)
             j = jnp.argmin(frac)
             hit = jnp.any(crossed)
-            # the crossing on the cubic Hermite interpolant of the sub-step (no f evaluations
-            # in the iteration), then one Newton correction on the Runge–Kutta step itself,
-            # which also carries the implicit derivative dτ = −∂g_j/(dg_j/dτ)
-            fe = jax.lax.stop_gradient(f(xe, args))
-            xa, fa, xb = (jax.lax.stop_gradient(v) for v in (x, fx, xe))
-            hr = jax.lax.stop_gradient(rem)
+            def locate(_):
+                # the crossing on the cubic Hermite interpolant of the sub-step (no f
+                # evaluations in the iteration), then one Newton correction on the Runge–Kutta
+                # step itself, which also carries the implicit derivative dτ = −∂g_j/(dg_j/dτ)
+                fe = jax.lax.stop_gradient(f(xe, args))
+                xa, fa, xb = (jax.lax.stop_gradient(v) for v in (x, fx, xe))
+                hr = jax.lax.stop_gradient(rem)
 
-            def hermite(tau):
-                th = tau / hr
-                return ((2 * th**3 - 3 * th**2 + 1) * xa + (th**3 - 2 * th**2 + th) * hr * fa
-                        + (-2 * th**3 + 3 * th**2) * xb + (th**3 - th**2) * hr * fe)
+                def hermite(tau):
+                    th = tau / hr
+                    return ((2 * th**3 - 3 * th**2 + 1) * xa
+                            + (th**3 - 2 * th**2 + th) * hr * fa
+                            + (-2 * th**3 + 3 * th**2) * xb + (th**3 - th**2) * hr * fe)
 
-            Gj = lambda tau: g(hermite(tau), args)[j]
-            tau0 = jnp.clip(jax.lax.stop_gradient(frac[j]), 0.0, 1.0) * rem
-            tau_star = _bracketed_root(Gj, jnp.zeros_like(hr), hr, sides[j],
-                                       jnp.where(hit, tau0, 0.5 * hr))
-            # one Newton iteration on the Runge–Kutta step (the Hermite root is third order),
-            xs, dxs = jax.jvp(step, (tau_star,), (jnp.ones_like(tau_star),))
-            gs, dgs = jax.jvp(lambda z: g(z, args), (xs,), (dxs,))
-            tau_star = jax.lax.stop_gradient(
-                jnp.clip(tau_star - gs[j] / jnp.where(dgs[j] == 0, jnp.inf, dgs[j]), 0.0, hr))
-            # then the correction that carries the implicit derivative
-            xs, dxs = jax.jvp(step, (tau_star,), (jnp.ones_like(tau_star),))
-            gs, dgs = jax.jvp(lambda z: g(z, args), (xs,), (dxs,))
-            corr = -gs[j] / jax.lax.stop_gradient(jnp.where(dgs[j] == 0, jnp.inf, dgs[j]))
-            tau = tau_star + corr
-            xs = xs + dxs * corr
+                Gj = lambda tau: g(hermite(tau), args)[j]
+                tau0 = jnp.clip(jax.lax.stop_gradient(frac[j]), 0.0, 1.0) * rem
+                tau_star = _bracketed_root(Gj, jnp.zeros_like(hr), hr, sides[j], tau0)
+                # one Newton iteration on the Runge–Kutta step (the Hermite root is third
+                # order),
+                xs, dxs = jax.jvp(step, (tau_star,), (jnp.ones_like(tau_star),))
+                gs, dgs = jax.jvp(lambda z: g(z, args), (xs,), (dxs,))
+                tau_star = jax.lax.stop_gradient(jnp.clip(
+                    tau_star - gs[j] / jnp.where(dgs[j] == 0, jnp.inf, dgs[j]), 0.0, hr))
+                # then the correction that carries the implicit derivative
+                xs, dxs = jax.jvp(step, (tau_star,), (jnp.ones_like(tau_star),))
+                gs, dgs = jax.jvp(lambda z: g(z, args), (xs,), (dxs,))
+                corr = -gs[j] / jax.lax.stop_gradient(jnp.where(dgs[j] == 0, jnp.inf, dgs[j]))
+                return tau_star + corr, xs + dxs * corr, gs + dgs * corr
+
+            # the last sub-step of a step (nothing more crossed) skips the search
+            tau, xs, gs_c = jax.lax.cond(hit, locate, lambda _: (rem, xe, ge), None)
             slot = jnp.minimum(count, K - 1)
             rec = Crossings(
                 jnp.where(hit, rec.dt.at[slot].set(h - rem + tau), rec.dt),
@@ -207,7 +211,7 @@ def event_step(f: Callable, g: Callable, x, sides, h, args, method: str = "rk4",
                 jnp.where(hit, rec.direction.at[slot].set(-sides[j]), rec.direction),
                 jnp.where(hit, rec.x.at[slot].set(xs), rec.x))
             x_new = jnp.where(hit, xs, xe)
-            g_new = jnp.where(hit, (gs + dgs * corr).at[j].set(0.0), ge)
+            g_new = jnp.where(hit, gs_c.at[j].set(0.0), ge)
             rem_new = jnp.where(hit, rem - tau, 0.0 * rem)
             sides = jnp.where(hit, sides.at[j].multiply(-1.0), sides)
             used = jnp.where(hit, used.at[j].set(True), used)
@@ -243,8 +247,14 @@ def event_step_batched(f: Callable, g: Callable, X, S, h, P, method: str = "rk4"
     S1 = jnp.where(wrong, -S, S)
     pending = jnp.any(G1 * S1 < 0, axis=1)
     empty = jax.vmap(lambda x: _no_crossings(x, K))(X)
-    one = jax.vmap(lambda x, s, p: event_step(f, g, x, s, h, p, method, K))
     G = min(int(group), B)
+    if G == 1:   # one lane at a time: event_step itself, its conds stay conds
+        def one(x, s, p):
+            r = event_step(f, g, x[0], s[0], h, jax.tree_util.tree_map(lambda v: v[0], p),
+                           method, K)
+            return jax.tree_util.tree_map(lambda v: v[None], r)
+    else:
+        one = jax.vmap(lambda x, s, p: event_step(f, g, x, s, h, p, method, K))
 
     def through(_):
         def cond(c):

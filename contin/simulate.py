@@ -43,8 +43,8 @@ TRACES: collections.Counter = collections.Counter()
 
 RK4_CHUNK = 512  # fixed-step RK4 runs in chunks of this many steps (one compiled scan)
 #: batched RK4 (:func:`simulate_batch`): lanes whose step crosses a surface are re-stepped this
-#: many at a time (bench_scan: 2-4 is fastest for the bogie on 2 cores)
-BATCH_GROUP = 2
+#: many at a time (1: each by event_step itself, without vmap; fastest for the bogie)
+BATCH_GROUP = 1
 
 
 # -- results -----------------------------------------------------------------------------------
@@ -721,7 +721,7 @@ class Sweep:
     status: list
     x_end: np.ndarray | None = None  # the state the sweep ended in (a return sweep starts there)
     #: per surface, per value: ±1 per impact, the sign of the state the surface depends on most
-    #: (``|y_w| − η``: +1 the left flange y_w > 0, −1 the right one)
+    #: (``|y_w| − η``: +1 the flange on the y_w > 0 side, −1 the other one)
     impact_side: dict = dataclasses.field(default_factory=dict)
 
     def summary(self) -> list:
@@ -775,8 +775,7 @@ def sweep(problem, param: str, values, t_end: float, *, transient: float = 0.0, 
 
 def impact_side(problem: Problem, surface: str, xs, pvec) -> np.ndarray:
     """±1 per impact state ``xs (m, n)`` on ``surface``: the sign of the state ``x_i`` the
-    surface depends on most (largest ``|∂g/∂x_i|``) times the sign of that derivative; for
-    ``|y| − η`` this is the sign of ``y`` (which wall), for ``x − η`` always +1."""
+    surface depends on most (largest ``|∂g/∂x_i|``) — for ``|y| − η`` which wall was hit."""
     xs = np.asarray(xs, float).reshape(-1, problem.n)
     if not len(xs):
         return np.zeros(0)
@@ -786,7 +785,7 @@ def impact_side(problem: Problem, surface: str, xs, pvec) -> np.ndarray:
     G = np.asarray(grad(jnp.asarray(xs), pvec))[:, j, :]      # (m, n)
     i = np.argmax(np.abs(G), axis=1)
     r = np.arange(len(xs))
-    return np.sign(G[r, i]) * np.where(xs[r, i] != 0, np.sign(xs[r, i]), 1.0)
+    return np.where(xs[r, i] != 0, np.sign(xs[r, i]), 1.0)
 
 
 def save_sweeps(path: str, problem: Problem, runs: Mapping[str, Sweep], flags=None) -> None:
