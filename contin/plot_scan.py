@@ -12,9 +12,24 @@ from .errors import InputError
 
 #: fixed colours of the classes that are not a periodic pattern (SHM red as in the seed's Fig. 4)
 FIXED = {"SHM": "#d62728", "unidentified": "0.6", "failed": "k", "pending": "w"}
-PALETTE = ["#1f77b4", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#17becf",
-           "#bcbd22", "#aec7e8", "#98df8a", "#ffbb78", "#c5b0d5", "#c49c94", "#f7b6d2",
-           "#9edae5", "#dbdb8d", "#393b79", "#637939", "#8c6d31", "#843c39"]
+
+
+def _palette() -> list:
+    """Distinct colours for the periodic classes: matplotlib's tab10, then tab20's light
+    shades, tab20b and tab20c, without the reds and greys that SHM and unidentified use."""
+    from matplotlib import colormaps
+    from matplotlib.colors import to_hex
+
+    cols = [to_hex(colormaps["tab10"](i)) for i in (0, 2, 1, 4, 5, 6, 8, 9)]
+    cols += [to_hex(colormaps["tab20"](i)) for i in (1, 3, 5, 9, 11, 13, 17, 19)]
+    cols += [to_hex(colormaps["tab20b"](i)) for i in range(20) if i not in (12, 13, 14, 15)]
+    cols += [to_hex(colormaps["tab20c"](i)) for i in range(16)]
+    out = []
+    for c in cols:
+        if c not in out:
+            out.append(c)
+    return out
+
 #: sweep directions: the seed draws v increasing in black and decreasing in magenta
 DIRECTION_COLORS = {"up": "k", "down": "m"}
 #: impact sides: the seed's blue (left, y > 0) and red (right, y < 0)
@@ -30,12 +45,12 @@ def _order(classes) -> list:
 
 def class_colors(classes) -> dict:
     """One colour per class, stable across the maps of one figure."""
-    out, k = {}, 0
+    out, k, pal = {}, 0, _palette()
     for c in _order(classes):
         if c in FIXED:
             out[c] = FIXED[c]
         else:
-            out[c] = PALETTE[k % len(PALETTE)]
+            out[c] = pal[k % len(pal)]
             k += 1
     return out
 
