@@ -129,3 +129,29 @@ def test_sweep_diagram_overlays_continuation(tmp_path):
     assert r.exit_code == 0, r.output
     r = invoke("plot", sw, str(tmp_path / "nope.h5"))
     assert r.exit_code == 2
+
+
+@pytest.mark.slow
+def test_bogie_scan_cli_shm_and_grazing_transitions(tmp_path):
+    """A (v, mu) scan of the seed's bogie from the CLI (rows swept down in v from the seed's
+    initial state, RK4 as the seed) writes its file, and its pattern maps show what the
+    continuation of the bogie issue predicts (docs/bogie-hunting.md; tests/test_wang_bogie.py
+    recomputes it): below the lowest fold of cycles (88.9 m/s at mu = 0.12, 89.3 at 0.18) only
+    the equilibrium is stable — SHM; between that fold and the grazing of wheelset 2's flanges
+    (96.6 m/s) the hunting cycle touches wheelset 1's flanges only (grazing at 89.0 m/s): 1-1-1
+    for wheelset 1, 1-0-0 for wheelset 2; above it both wheelsets hit: 1-1-1 → the seed's
+    1-0-0 → 1-1-1 transition of wheelset 2."""
+    out = tmp_path / "vmu.h5"
+    r = invoke("scan", "wang_bogie", "--x", "v=80:102:3", "--y", "mu=0.12:0.14:2", "--t-end",
+               "8", "--transient", "5", "--dt", "5e-4", "--x0", "y_w1=0.009,dy_w1=0.04",
+               "--mode", "rows", "--direction", "down", "--chunk", "2", "-o", str(out),
+               "--json")
+    assert r.exit_code == 0, r.output
+    obj = json.loads(r.stdout)
+    assert obj["done"] == 6 and obj["failed"] == 0
+    pats = load_scan(str(out)).patterns()
+    for iy in range(2):                                   # v = 80, 91, 102
+        assert list(pats["wheelset_2"][iy]) == ["SHM", "1-0-0", "1-1-1"]
+        assert list(pats["wheelset_1"][iy][:2]) == ["SHM", "1-1-1"]
+    r = invoke("plot", str(out), "-o", str(tmp_path / "vmu.png"))
+    assert r.exit_code == 0 and (tmp_path / "vmu.png").stat().st_size > 20_000
