@@ -32,8 +32,10 @@ def _palette() -> list:
 
 #: sweep directions: the seed draws v increasing in black and decreasing in magenta
 DIRECTION_COLORS = {"up": "k", "down": "m"}
-#: impact sides: the seed's blue (left, y > 0) and red (right, y < 0)
-SIDE_COLORS = {1.0: "tab:blue", -1.0: "tab:red"}
+#: impact sides: the seed's blue (left, y > 0) and red (right, y < 0); red is drawn first and
+#: larger, so that the impacts of a symmetric motion show both colours
+SIDE_COLORS = {-1.0: "tab:red", 1.0: "tab:blue"}
+SIDE_SIZES = {-1.0: 3.0, 1.0: 1.5}
 
 
 def _order(classes) -> list:
@@ -199,7 +201,7 @@ def plot_sweep(data: dict, branches=(), path: str | None = None, state: str | No
                 for sg, col in SIDE_COLORS.items():
                     sel = side == sg
                     if np.any(sel):
-                        ax.plot(np.full(sel.sum(), v), vel[sel], ".", ms=1.5,
+                        ax.plot(np.full(sel.sum(), v), vel[sel], ".", ms=SIDE_SIZES[sg],
                                 color=col if len(data["runs"]) == 1 or k == "up" else
                                 ("tab:cyan" if sg > 0 else "tab:orange"))
     for b in branches:

@@ -574,7 +574,8 @@ def lyapunov(traj: Trajectory, *, time: float | None = None, interval: float | N
     return total / (n_int * interval)
 
 
-def classify(traj: Trajectory, *, tol: float = 1e-6, max_period: int = 32, repeats: int = 3,
+def classify(traj: Trajectory, *, tol: float | None = None, max_period: int = 32,
+             repeats: int = 3,
              eq_tol: float = 1e-5, eq_atol: float = 1e-9, lyap: bool = True,
              lyap_tol: float = 0.1,
              lyap_time: float | None = None, min_returns: int = 10) -> Motion:
@@ -585,7 +586,11 @@ def classify(traj: Trajectory, *, tol: float = 1e-6, max_period: int = 32, repea
       most ``eq_atol`` (state units) — a motion that has died out.
     * ``"periodic"`` with ``n``: the smallest ``n <= max_period`` with ``‖P_{k+n} − P_k‖ <= tol ·
       A`` for the last ``max(n, repeats)`` section points (``A``: the trajectory's extent over
-      the last quarter of the output grid), ``period`` = mean time of ``n`` returns,
+      the last quarter of the output grid; ``tol`` defaults to 1e-6 after adaptive DOPRI5 and
+      to 1e-4 after fixed-step RK4, whose section points of a cycle wobble at the
+      discretisation error because the step grid drifts along the orbit — 3e-6 of the extent
+      for the bogie at dt = 5e-4 s, which a 1e-6 tolerance takes for a subharmonic),
+      ``period`` = mean time of ``n`` returns,
       ``impacts`` = entering crossings per ``n`` returns over the checked window.
     * else ``"unidentified"`` with a ``hint`` from the largest Lyapunov exponent ``λ`` (see
       :func:`lyapunov`, skipped with ``lyap=False``) in units of the mean return time
@@ -594,6 +599,8 @@ def classify(traj: Trajectory, *, tol: float = 1e-6, max_period: int = 32, repea
       ``"converging"``; else ``λ T_r > lyap_tol``: ``"chaotic"``; else ``"quasi-periodic"``
       (a closed curve of section points, or a cycle of period count > ``max_period``).
     """
+    if tol is None:
+        tol = 1e-4 if traj.settings.get("method") == "rk4" else 1e-6
     problem = traj.problem
     names = problem.surface_names
     P, tP = traj.section_points, traj.section_times

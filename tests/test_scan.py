@@ -259,6 +259,11 @@ def test_dask_address_identical(dask_cluster):
     ref = scan(_blowup_problem(), *grid, **kw)
     d = scan(_blowup_problem(), *grid, scheduler=dask_cluster, **kw)
     assert d.failed.sum() == 2 and d.equal(ref)
+    # the batched RK4 path: rows of a chunk advance together on the worker as here
+    kwb = dict(BKW, method="rk4", dt=0.02)
+    ref = scan("bautin", BX, BY, mode="rows", chunk=2, **kwb)
+    d = scan("bautin", BX, BY, mode="rows", chunk=2, scheduler=dask_cluster, **kwb)
+    assert d.equal(ref)
 
 
 @needs_dask

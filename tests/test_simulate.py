@@ -213,3 +213,21 @@ def test_sweeps_up_and_down_flag_the_bautin_bistability():
             assert m.type == "periodic" and m.n == 1
             assert a == pytest.approx(np.sqrt((1 + np.sqrt(1 + 4 * v)) / 2), rel=1e-5)
     assert all(m.type == "equilibrium" for v, m in zip(up.values, up.motions) if v <= -0.1)
+
+
+@pytest.mark.slow
+def test_rk4_wobble_is_not_a_subharmonic():
+    """Fixed-step RK4 puts the section points of a cycle a few 1e-6 of its extent apart (the
+    step grid drifts along the orbit).  On the bogie at v = 104 m/s, mu = 0.18 a 1e-6 tolerance
+    finds a spurious period 7 there; the RK4 default (1e-4) classifies the motion as adaptive
+    DOPRI5 at rtol 1e-9 does (a second method): period 1, 1-2-2 / 1-1-1."""
+    kw = dict(params={"v": 104.0, "mu": 0.18}, x0={"y_w1": 0.009, "dy_w1": 0.04},
+              transient=5.0)
+    rk = simulate("wang_bogie", 8.0, method="rk4", dt=5e-4, **kw)
+    ref = classify(simulate("wang_bogie", 8.0, **kw))
+    m = classify(rk)
+    assert ref.type == "periodic" and ref.n == 1
+    assert m.type == "periodic" and m.n == 1 and m.label == ref.label
+    assert m.impacts == ref.impacts
+    assert m.period == pytest.approx(ref.period, rel=1e-5)
+    assert classify(rk, tol=1e-6).n != 1    # the wobble: what the tight tolerance misreads

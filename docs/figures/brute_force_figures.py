@@ -36,7 +36,7 @@ def main():
     import matplotlib.pyplot as plt
 
     from contin.branch import load
-    from contin.plot_scan import SIDE_COLORS, plot_scan, plot_sweep
+    from contin.plot_scan import SIDE_COLORS, SIDE_SIZES, plot_scan, plot_sweep
     from contin.problem import load_problem
     from contin.scan import load_scan
     from contin.simulate import load_sweeps, save_sweeps, sweep
@@ -72,23 +72,24 @@ def main():
             for sg, col in SIDE_COLORS.items():
                 sel = np.asarray(side) == sg
                 if np.any(sel):
-                    ax.plot(np.full(sel.sum(), v), np.asarray(vel)[sel], ".", ms=2, color=col)
+                    ax.plot(np.full(sel.sum(), v), np.asarray(vel)[sel], ".",
+                            ms=SIDE_SIZES[sg] + 0.5, color=col)
         ax.set_title(f"mu = {mu:.2f}")
         ax.set_ylabel("impact velocity, m/s")
     for ax in axes[-1]:
         ax.set_xlabel("v, m/s")
-    fig.suptitle("wang_bogie wheelset 1: flange impact velocities, v decreasing (blue: y_w1 > 0 "
-                 "flange, red: y_w1 < 0) (cf. seed Fig. 5)")
+    fig.suptitle("wang_bogie wheelset 1: flange impact velocities, v decreasing\n(blue: the "
+                 "y_w1 > 0 flange, red: y_w1 < 0; cf. seed Fig. 5)")
     fig.savefig(os.path.join(a.out, "bogie_sweep_impacts_w1.png"), dpi=130)
     plt.close(fig)
 
     # Figures 8 and 14: section points and impact velocities at mu = 0.12 and 0.18
     branches = [load(p) for p in a.branches]
     plot_sweep(sweeps[0.12], branches, os.path.join(a.out, "bogie_sweep_mu012.png"),
-               state="y_w1", title="wang_bogie at mu = 0.12, v decreasing; continuation "
-               "overlaid (stable solid, unstable dashed) (cf. seed Fig. 8)")
+               state="y_w1", title="wang_bogie, mu = 0.12, v decreasing (cf. seed Fig. 8)\n"
+               "continuation overlaid: stable solid, unstable dashed")
     plot_sweep(sweeps[0.18], [], os.path.join(a.out, "bogie_sweep_mu018.png"), state="y_w1",
-               title="wang_bogie at mu = 0.18, v decreasing (cf. seed Fig. 14)")
+               title="wang_bogie, mu = 0.18, v decreasing\n(cf. seed Fig. 14)")
 
 
 if __name__ == "__main__":
