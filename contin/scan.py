@@ -369,7 +369,8 @@ def _failed(status, reason, surfaces):
             "hint": "", "status": status, "reason": reason}
 
 
-def run_chunk(problem, definition: dict, cells: list, batch: int | None = None) -> list:
+def run_chunk(problem, definition: dict, cells: list, batch: int | None = None,
+              on_column: Callable | None = None) -> list:
     """Compute the cells ``[(iy, ix), ...]`` of one chunk; returns ``[(iy, ix, record), ...]``.
 
     In rows mode ``cells`` are whole rows, in sweep order (the state is carried along a row);
@@ -377,7 +378,7 @@ def run_chunk(problem, definition: dict, cells: list, batch: int | None = None) 
     cells (cells mode) or rows (rows mode) of the chunk are integrated as one batch of
     ``batch`` lanes (default: the chunk's size; give the full chunk size so a short last chunk
     is padded rather than recompiled).  This is the dask task; it is also what the local run
-    calls."""
+    calls.  ``on_column(cells_done)``: called in rows mode after each column (progress)."""
     problem = load_problem(problem)
     xa, ya = definition["x"], definition["y"]
     xv, yv = np.linspace(*xa[1:3], xa[3]), np.linspace(*ya[1:3], ya[3])
@@ -408,6 +409,8 @@ def run_chunk(problem, definition: dict, cells: list, batch: int | None = None) 
                 xe[0] += definition["kick"] * max(1.0, float(np.max(np.abs(xe))))
                 state[iy] = xe
             out.append((int(iy), int(ix), rec))
+        if on_column is not None:
+            on_column(len(out))
     return out
 
 
@@ -598,8 +601,25 @@ def scan(problem, x=("v", 0.0, 1.0, 2), y=("mu", 0.0, 1.0, 2), *, t_end: float,
     if not chunks:
         return res
     if scheduler is None:
+        last = [time.perf_counter()]
+
+        def column(i, n_in_chunk):
+            # within a long rows-mode chunk: a line at most every 30 s
+            now = time.perf_counter()
+            if not progress or now - last[0] < 30.0:
+                return
+            last[0] = now
+            d = int(res.done.sum()) + n_in_chunk
+            el = now - t0
+            rate = (d - n_done0) / el if el > 0 else 0.0
+            eta = (total - d) / rate if rate > 0 else float("nan")
+            print(f"scan {definition['problem']}: {d}/{total} cells ({100 * d / total:.0f}%), "
+                  f"in chunk {i + 1}/{len(chunks)}, {el:.1f} s elapsed, ETA {eta:.1f} s",
+                  file=sys.stderr, flush=True)
+
         for i, cells in enumerate(chunks):
-            finish(i, run_chunk(problem, definition, cells, batch))
+            finish(i, run_chunk(problem, definition, cells, batch,
+                                on_column=lambda n, i=i: column(i, n)))
         return res
 
     client, cluster = _client(scheduler, float(timeout), n_workers)
