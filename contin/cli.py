@@ -824,6 +824,10 @@ def scan_cmd(
     timeout: float = typer.Option(5.0, "--timeout", help="seconds a scheduler has to answer"),
     out: str = typer.Option(..., "-o", "--output", help="scan file (.h5), written after every "
                             "chunk; an existing file of the same scan is resumed"),
+    lyapunov: bool = typer.Option(True, "--lyapunov/--no-lyapunov", help="tell chaotic from "
+                                  "quasi-periodic cells by the largest Lyapunov exponent (about "
+                                  "a third of a bogie scan's time; without it the hint comes "
+                                  "from the section residuals only)"),
     quiet: bool = typer.Option(False, "--quiet", help="no progress lines on stderr"),
     as_json: bool = typer.Option(False, "--json", help="print one JSON object on stdout"),
 ):
@@ -848,7 +852,7 @@ def scan_cmd(
     res = scan(prob, xs, ys, t_end=t_end, transient=transient, mode=mode, direction=direction,
                x0=_parse_x0(x0), params=_parse_sets(set_), path=out, chunk=chunk,
                scheduler=scheduler, progress=not quiet, kick=kick, timeout=timeout,
-               n_workers=workers, **opts)
+               n_workers=workers, classify_kw=None if lyapunov else {"lyap": False}, **opts)
     summary = scan_summary(res)
     summary.update(file=out, elapsed_s=round(time.perf_counter() - t0, 3))
     if as_json:

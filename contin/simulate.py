@@ -593,10 +593,10 @@ def classify(traj: Trajectory, *, tol: float | None = None, max_period: int = 32
       ``period`` = mean time of ``n`` returns,
       ``impacts`` = entering crossings per ``n`` returns over the checked window.
     * else ``"unidentified"`` with a ``hint`` from the largest Lyapunov exponent ``λ`` (see
-      :func:`lyapunov`, skipped with ``lyap=False``) in units of the mean return time
-      ``T_r``: section residuals ``‖P_{k+n} − P_k‖`` of some period count ``n`` still falling
-      (median of the second half < 0.1 × the first half) or ``λ T_r < −lyap_tol``:
-      ``"converging"``; else ``λ T_r > lyap_tol``: ``"chaotic"``; else ``"quasi-periodic"``
+      :func:`lyapunov`, skipped with ``lyap=False``) in units of the mean return time ``T_r``:
+      ``λ T_r > lyap_tol``: ``"chaotic"``; else section residuals ``‖P_{k+n} − P_k‖`` of some
+      period count ``n`` still falling (median of the second half < 0.1 × the first half) or
+      ``λ T_r < −lyap_tol``: ``"converging"``; else ``"quasi-periodic"``
       (a closed curve of section points, or a cycle of period count > ``max_period``).
     """
     if tol is None:
@@ -661,12 +661,14 @@ def classify(traj: Trajectory, *, tol: float | None = None, max_period: int = 32
     if lyap:
         lam = lyapunov(traj, time=lyap_time)
     falling = [n for n, v in trend.items() if v < 0.1]
-    if falling or (lam is not None and lam * Tr < -lyap_tol):
+    if lam is not None and lam * Tr > lyap_tol:
+        # a clearly positive exponent wins over section residuals that happen to fall for
+        # some n (a trajectory settling on a cycle has an exponent <= 0)
+        hint = "chaotic"
+    elif falling or (lam is not None and lam * Tr < -lyap_tol):
         hint = "converging"
         if falling:
             data["converging_n"] = falling[0]
-    elif lam is not None and lam * Tr > lyap_tol:
-        hint = "chaotic"
     else:
         hint = "quasi-periodic"
     return Motion("unidentified", hint=hint, lyapunov=lam, data=data)

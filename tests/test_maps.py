@@ -63,6 +63,18 @@ def test_scan_cli_bad_input(tmp_path, scan_file):
     # the finished file of another scan is refused, naming what differs
     r = invoke(*SCAN[:-2], "--mode", "rows", "-o", str(scan_file[0]))
     assert r.exit_code == 2 and "mode" in r.output
+    r = invoke(*SCAN, "--no-lyapunov", "-o", str(scan_file[0]))
+    assert r.exit_code == 2 and "classify" in r.output
+    # the Lorenz attractor: chaotic with the Lyapunov exponent; without it no such claim
+    lz = ["scan", "lorenz", "--x", "r=28:28.5:2", "--y", "sigma=10:10:1", "--t-end", "60",
+          "--transient", "20", "--dt", "0.005", "--x0", "1,1,20", "--mode", "cells"]
+    r = invoke(*lz, "-o", str(tmp_path / "lz.h5"), "--json")
+    assert r.exit_code == 0, r.output
+    assert json.loads(r.stdout)["hints"] == {"chaotic": 2}
+    r = invoke(*lz, "--no-lyapunov", "-o", str(tmp_path / "lz2.h5"), "--json")
+    assert r.exit_code == 0, r.output
+    hints = json.loads(r.stdout)["hints"]
+    assert sum(hints.values()) == 2 and "chaotic" not in hints
 
 
 def test_pattern_and_impact_maps(scan_file, tmp_path):
