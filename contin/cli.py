@@ -639,6 +639,12 @@ def _print_analysis(prob, param, stop, branch, rows, file, cycle_files, fig):
     console.print(f"branch: {file}   cycles: {', '.join(cycle_files) or '—'}   figure: {fig}")
 
 
+#: options shared by the simulation commands (simulate, sweep, scan)
+_X0_OPTION = typer.Option(None, "--x0", help="initial state: n comma-separated numbers, or "
+                          "NAME=VALUE,... over the problem's x0")
+_DT_OPTION = typer.Option(None, "--dt", help="RK4 step (time units of the problem)")
+
+
 @app.command("simulate")
 @_guard
 def simulate_cmd(
@@ -647,11 +653,10 @@ def simulate_cmd(
     transient: float = typer.Option(0.0, "--transient", help="time discarded before the "
                                     "sections and impacts are recorded"),
     set_: Optional[List[str]] = typer.Option(None, "--set", help="NAME=VALUE parameter override"),
-    x0: Optional[str] = typer.Option(None, "--x0", help="initial state: n comma-separated "
-                                     "numbers, or NAME=VALUE,... over the problem's x0"),
+    x0: Optional[str] = _X0_OPTION,
     method: str = typer.Option("dopri5", "--method", help="dopri5 (adaptive) or rk4 (fixed "
                                "step, --dt)"),
-    dt: Optional[float] = typer.Option(None, "--dt", help="RK4 step"),
+    dt: Optional[float] = _DT_OPTION,
     rtol: float = typer.Option(1e-9, "--rtol"),
     out: Optional[str] = typer.Option(None, "-o", "--output", help="trajectory file (.h5)"),
     as_json: bool = typer.Option(False, "--json", help="print one JSON object on stdout"),
@@ -742,13 +747,12 @@ def sweep_cmd(
     both: bool = typer.Option(False, "--both", help="sweep up and then down, and flag the "
                               "values where the two disagree (coexisting motions)"),
     set_: Optional[List[str]] = typer.Option(None, "--set", help="NAME=VALUE parameter override"),
-    x0: Optional[str] = typer.Option(None, "--x0", help="initial state: n comma-separated "
-                                     "numbers, or NAME=VALUE,... over the problem's x0"),
+    x0: Optional[str] = _X0_OPTION,
     kick: float = typer.Option(1e-6, "--kick", help="relative perturbation of the state carried "
                                "from one value to the next"),
     method: str = typer.Option("dopri5", "--method", help="dopri5 (adaptive) or rk4 (fixed "
                                "step, --dt)"),
-    dt: Optional[float] = typer.Option(None, "--dt", help="RK4 step"),
+    dt: Optional[float] = _DT_OPTION,
     out: Optional[str] = typer.Option(None, "-o", "--output", help="sweep file (.h5)"),
     as_json: bool = typer.Option(False, "--json", help="print one JSON object on stdout"),
 ):
@@ -806,11 +810,10 @@ def scan_cmd(
                              "state carried over (the seed's way); cells: every cell from x0"),
     direction: str = typer.Option("up", "--direction", help="rows mode: sweep x up or down"),
     set_: Optional[List[str]] = typer.Option(None, "--set", help="NAME=VALUE parameter override"),
-    x0: Optional[str] = typer.Option(None, "--x0", help="initial state: n comma-separated "
-                                     "numbers, or NAME=VALUE,... over the problem's x0"),
+    x0: Optional[str] = _X0_OPTION,
     method: str = typer.Option("rk4", "--method", help="rk4 (fixed step --dt, batched) or "
                                "dopri5 (adaptive, cell by cell)"),
-    dt: Optional[float] = typer.Option(None, "--dt", help="RK4 step"),
+    dt: Optional[float] = _DT_OPTION,
     rtol: float = typer.Option(1e-9, "--rtol", help="dopri5 tolerance"),
     kick: float = typer.Option(1e-6, "--kick", help="rows mode: relative perturbation of the "
                                "carried state"),

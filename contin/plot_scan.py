@@ -36,6 +36,29 @@ DIRECTION_COLORS = {"up": "k", "down": "m"}
 #: larger, so that the impacts of a symmetric motion show both colours
 SIDE_COLORS = {-1.0: "tab:red", 1.0: "tab:blue"}
 SIDE_SIZES = {-1.0: 3.0, 1.0: 1.5}
+#: the sides of the second (decreasing) sweep when both directions are drawn
+RETURN_SIDE_COLORS = {-1.0: "tab:orange", 1.0: "tab:cyan"}
+
+
+def draw_impacts(ax, run: dict, surface: str, colors=None, grow: float = 0.0) -> None:
+    """The impact velocities on ``surface`` of one sweep run (``load_sweeps``' ``runs[k]``)
+    against its parameter values, one colour per wall side (``colors``: {side: colour},
+    default :data:`SIDE_COLORS`; ``grow``: added to the marker sizes)."""
+    colors = SIDE_COLORS if colors is None else colors
+    pts = {sg: ([], []) for sg in colors}
+    for v, vel, side in zip(run["values"], run["impact_velocity"].get(surface, []),
+                            run["impact_side"].get(surface, [])):
+        vel, side = np.asarray(vel, float), np.asarray(side, float)
+        if side.size != vel.size:       # a file without sides: one colour
+            side = np.ones_like(vel)
+        for sg in colors:
+            sel = side == sg
+            pts[sg][0].append(np.full(sel.sum(), v))
+            pts[sg][1].append(vel[sel])
+    for sg, col in colors.items():     # red first and larger (SIDE_SIZES)
+        if pts[sg][0]:
+            ax.plot(np.concatenate(pts[sg][0]), np.concatenate(pts[sg][1]), ".",
+                    ms=SIDE_SIZES[sg] + grow, color=col)
 
 
 def _order(classes) -> list:
@@ -190,20 +213,9 @@ def plot_sweep(data: dict, branches=(), path: str | None = None, state: str | No
             if len(P):
                 axes[1].plot(np.full(len(P), v), P[:, i], ",", color=c, ms=1)
                 axes[1].plot(np.full(len(P), v), P[:, i], ".", color=c, ms=1.5)
+        two = len(data["runs"]) > 1 and k == "down"
         for ax, s in zip(axes[2:], surfs):
-            for v, vel, side in zip(r["values"], r["impact_velocity"].get(s, []),
-                                    r["impact_side"].get(s, [])):
-                vel, side = np.asarray(vel), np.asarray(side)
-                if vel.size == 0:
-                    continue
-                if side.size != vel.size:
-                    side = np.ones_like(vel)
-                for sg, col in SIDE_COLORS.items():
-                    sel = side == sg
-                    if np.any(sel):
-                        ax.plot(np.full(sel.sum(), v), vel[sel], ".", ms=SIDE_SIZES[sg],
-                                color=col if len(data["runs"]) == 1 or k == "up" else
-                                ("tab:cyan" if sg > 0 else "tab:orange"))
+            draw_impacts(ax, r, s, RETURN_SIDE_COLORS if two else SIDE_COLORS)
     for b in branches:
         col = "tab:green" if b.kind == "equilibria" else "tab:purple"
         _draw(axes[0], np.asarray(b.values), _branch_curve(b, i), np.asarray(b.stable), col,

@@ -57,7 +57,7 @@ import numpy as np
 
 from .errors import InputError
 from .problem import Problem, load_problem
-from .simulate import check_times, classify, simulate, simulate_batch
+from .simulate import _num, check_times, classify, simulate, simulate_batch
 
 #: motion type -> code in ``ScanResult.type_code``
 TYPE_CODES = {"pending": -1, "equilibrium": 0, "periodic": 1, "unidentified": 2, "failed": 3}
@@ -178,11 +178,6 @@ class ScanResult:
                     c = t
                 out[k][iy, ix] = c
         return out
-
-
-def _num(v):
-    v = float(v)
-    return str(int(v)) if v.is_integer() else f"{v:g}"
 
 
 def scan_summary(res: ScanResult) -> dict:
@@ -583,18 +578,20 @@ def scan(problem, x=("v", 0.0, 1.0, 2), y=("mu", 0.0, 1.0, 2), *, t_end: float,
     n_done0 = int(res.done.sum())
     t0 = time.perf_counter()
 
+    def report(done, where):
+        """A progress line on stderr: cells done, elapsed time, ETA from the rate so far."""
+        el = time.perf_counter() - t0
+        rate = (done - n_done0) / el if el > 0 else 0.0
+        eta = (total - done) / rate if rate > 0 else float("nan")
+        print(f"scan {definition['problem']}: {done}/{total} cells ({100 * done / total:.0f}%), "
+              f"{where}, {el:.1f} s elapsed, ETA {eta:.1f} s", file=sys.stderr, flush=True)
+
     def finish(i, records):
         _store(res, records)
         if path is not None:
             save_scan(res, path)
         if progress:
-            d = int(res.done.sum())
-            el = time.perf_counter() - t0
-            rate = (d - n_done0) / el if el > 0 else 0.0
-            eta = (total - d) / rate if rate > 0 else float("nan")
-            print(f"scan {definition['problem']}: {d}/{total} cells ({100 * d / total:.0f}%), "
-                  f"chunk {i + 1}/{len(chunks)}, {el:.1f} s elapsed, ETA {eta:.1f} s",
-                  file=sys.stderr, flush=True)
+            report(int(res.done.sum()), f"chunk {i + 1}/{len(chunks)}")
         if callback is not None:
             callback(res, i)
 
@@ -605,17 +602,9 @@ def scan(problem, x=("v", 0.0, 1.0, 2), y=("mu", 0.0, 1.0, 2), *, t_end: float,
 
         def column(i, n_in_chunk):
             # within a long rows-mode chunk: a line at most every 30 s
-            now = time.perf_counter()
-            if not progress or now - last[0] < 30.0:
-                return
-            last[0] = now
-            d = int(res.done.sum()) + n_in_chunk
-            el = now - t0
-            rate = (d - n_done0) / el if el > 0 else 0.0
-            eta = (total - d) / rate if rate > 0 else float("nan")
-            print(f"scan {definition['problem']}: {d}/{total} cells ({100 * d / total:.0f}%), "
-                  f"in chunk {i + 1}/{len(chunks)}, {el:.1f} s elapsed, ETA {eta:.1f} s",
-                  file=sys.stderr, flush=True)
+            if progress and time.perf_counter() - last[0] >= 30.0:
+                last[0] = time.perf_counter()
+                report(int(res.done.sum()) + n_in_chunk, f"in chunk {i + 1}/{len(chunks)}")
 
         for i, cells in enumerate(chunks):
             finish(i, run_chunk(problem, definition, cells, batch,

@@ -36,7 +36,7 @@ def main():
     import matplotlib.pyplot as plt
 
     from contin.branch import load
-    from contin.plot_scan import SIDE_COLORS, SIDE_SIZES, plot_scan, plot_sweep
+    from contin.plot_scan import draw_impacts, plot_scan, plot_sweep
     from contin.problem import load_problem
     from contin.scan import load_scan
     from contin.simulate import load_sweeps, save_sweeps, sweep
@@ -66,14 +66,7 @@ def main():
     # Figure 5: impact velocities of wheelset 1 against v, one panel per mu
     fig, axes = plt.subplots(2, 2, figsize=(11, 7), sharex=True, constrained_layout=True)
     for ax, (mu, data) in zip(axes.ravel(), sweeps.items()):
-        r = data["runs"]["down"]
-        for v, vel, side in zip(r["values"], r["impact_velocity"]["flange_1"],
-                                r["impact_side"]["flange_1"]):
-            for sg, col in SIDE_COLORS.items():
-                sel = np.asarray(side) == sg
-                if np.any(sel):
-                    ax.plot(np.full(sel.sum(), v), np.asarray(vel)[sel], ".",
-                            ms=SIDE_SIZES[sg] + 0.5, color=col)
+        draw_impacts(ax, data["runs"]["down"], "flange_1", grow=0.5)
         ax.set_title(f"mu = {mu:.2f}")
         ax.set_ylabel("impact velocity, m/s")
     for ax in axes[-1]:
