@@ -18,9 +18,17 @@ defaults are documented choices (issue 2):
 * α_yyy = 1.0e11 N/m³, all other cubic coefficients 0: a hardening lateral spring, chosen for the
   issue.
 
+Parameter domains (``param_bounds``: open intervals where the equations are defined): v, m, I
+and r0 are divided by (v > 0: the creep damping 2 f22 / v and 2 a² f11 / v; m, I > 0: the
+accelerations; r0 > 0: the rolling-radius term 2 f11 a γ / r0); a and L are half-distances
+(> 0).  The stiffnesses k_x, k_y, the creep coefficients f11, f22, the conicity γ and the cubic
+coefficients only multiply and are free (e.g. ``--set kx=1e9``).
+
 The system is Z2-symmetric: (y, psi) -> (−y, −psi) maps solutions to solutions; the trivial
 equilibrium x = 0 exists at every speed and loses stability in a Hopf bifurcation (hunting).
 """
+
+import math
 
 import jax.numpy as jnp
 
@@ -70,4 +78,11 @@ problem = Problem(
     name="aki_wheelset",
     section=(lambda x, p: x[0], +1),
     symmetry=[[-1, 0, 0, 0], [0, -1, 0, 0], [0, 0, -1, 0], [0, 0, 0, -1]],
+    # where the field is defined: v, m, I, r0 are divided by; a, L are half-distances
+    param_bounds={"v": (0.0, math.inf, "forward speed, m/s"),
+                  "m": (0.0, math.inf, "wheelset mass, kg"),
+                  "I": (0.0, math.inf, "wheelset yaw inertia, kg m^2"),
+                  "r0": (0.0, math.inf, "wheel radius, m"),
+                  "a": (0.0, math.inf, "half the contact-point distance, m"),
+                  "L": (0.0, math.inf, "half the longitudinal primary-spring distance, m")},
 )

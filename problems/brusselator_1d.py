@@ -54,6 +54,10 @@ correctly but the slow diffusive modes ``j = 2, 3, ...`` have Floquet multiplier
 makes this a realistic test of GMRES and Arnoldi.
 
 The default ``B = 1.9`` is below the Hopf point (``x0`` is the homogeneous equilibrium there).
+
+Parameter domains (``param_bounds``): ``A > 0`` (the boundary value ``v = B/A`` divides by it) and
+``L > 0`` (the grid spacing ``dx = L/(N+1)`` divides the Laplacian); ``B``, ``D1``, ``D2`` only
+multiply and are free.  All quantities are dimensionless.
 """
 
 from __future__ import annotations
@@ -99,6 +103,8 @@ def make(N: int = 1000, **params) -> Problem:
     x0 = np.concatenate([np.full(N, p0["A"]), np.full(N, p0["B"] / p0["A"])])
     state = tuple(f"u{i}" for i in range(N)) + tuple(f"v{i}" for i in range(N))
     return Problem(brusselator_1d, x0=x0, params=p0, state=state, name="brusselator_1d",
+                   param_bounds={"A": (0.0, math.inf, "feed concentration (v = B/A at the ends)"),
+                                 "L": (0.0, math.inf, "domain length")},
                    description=f"1-D Brusselator, {N} interior points (n = {2 * N})")
 
 

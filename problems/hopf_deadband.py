@@ -7,7 +7,12 @@ exact answer.
 While the cycle of radius √μ stays inside the dead band it is the normal form's circle; it first
 touches the walls ``|x| = η`` at **μ = η²** (grazing, GR), and beyond that it is pushed by the
 spring on every pass.  The switching surface is ``|x| − η`` (both walls; the orbit is symmetric).
+All quantities are dimensionless.  ``eta`` must be > 0 (``param_bounds``): for η < 0 ``dz`` is
+not a dead band (it jumps at x = η and the walls ``|x| = η`` do not exist); the other parameters
+are free.
 """
+
+import math
 
 import jax.numpy as jnp
 
@@ -34,5 +39,6 @@ problem = Problem(
     state=("x", "y"),
     name="hopf_deadband",
     surfaces={"wall": lambda x, p: jnp.abs(x[0]) - p["eta"]},
+    param_bounds={"eta": (0.0, math.inf, "dead-band half-width")},
     description="Hopf normal form with a dead-band spring on x: grazing exactly at mu = eta^2",
 )

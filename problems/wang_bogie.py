@@ -6,7 +6,18 @@ States (the seed's order, SI units): ``y_w1, dy_w1, y_w2, dy_w2, psi_w1, dpsi_w1
 y_t, dy_t, psi_t, dpsi_t, phi_t, dphi_t`` — wheelset lateral displacements (m) and yaw angles
 (rad), frame lateral displacement, yaw and roll, each followed by its rate.  Wheelset 1 leads
 (at x = +l_t; travel in +x).  Parameters ``v`` (m/s) and ``mu`` (adhesion coefficient) are the
-continuation parameters; all others are Table 1 of the seed unless listed below.
+continuation parameters; all others are Table 1 of the seed unless listed below.  Units (SI):
+masses ``mw, mt`` kg; inertias ``Iwy, Iwz, Itx, Itz`` kg·m²; stiffnesses ``k1*, k2*, k0`` N/m;
+dampings ``c1*, c2*`` N·s/m; lengths ``dw, ds`` (half the lateral spring spacings), ``lt`` (half
+the wheelbase), ``a0``, ``eta``, ``htw, hbt`` m; ``G`` Pa; ``N`` N; ``mu``, ``spin`` none.
+
+Parameter domains (``param_bounds``, open intervals where the equations are defined): ``v > 0``
+(the creepages divide by v), ``mu > 0`` and ``N > 0`` (the saturation β = |F| / (μ N)), the
+masses ``mw, mt`` and inertias ``Iwz, Itz, Itx`` > 0 (the accelerations divide by them),
+``eta > 0`` (the dead band; its surfaces ``|y| − η``) and the distances ``a0, dw, ds, lt`` > 0.
+Stiffnesses, dampings, ``G``, ``Iwy`` (the gyroscopic term; 0 switches it off), the heights
+``htw, hbt`` and ``spin`` only multiply and are free.  The states ``y_w1, y_w2`` are bounded by
+the contact table's range (``bounds``).
 
 Conventions (the seed's typeset equations are damaged; these are re-derived from the physics):
 x forward, y to the left, z up; yaw ψ about +z, roll φ about +x (left side up).  Contact
@@ -185,10 +196,21 @@ def make(table: ContactTable | None = None, name: str = "wang_bogie") -> Problem
         bounds={"y_w1": (-contacts.y_max, contacts.y_max),
                 "y_w2": (-contacts.y_max, contacts.y_max)},
         bounds_note=f"the contact table covers |y_w| <= {1e3 * contacts.y_max:g} mm",
+        # where the field is defined: v (creepages / v), mu and N (β = |F| / (μ N)), the masses
+        # and inertias (accelerations) are divided by; eta is a dead band, the lengths distances
         param_bounds={"v": (0.0, math.inf, "running speed, m/s"),
                       "mu": (0.0, math.inf, "wheel-rail adhesion coefficient"),
                       "eta": (0.0, math.inf, "flange clearance, m"),
-                      "N": (0.0, math.inf, "vertical wheel load, N")},
+                      "N": (0.0, math.inf, "vertical wheel load, N"),
+                      "mw": (0.0, math.inf, "wheelset mass, kg"),
+                      "Iwz": (0.0, math.inf, "wheelset yaw inertia, kg m^2"),
+                      "mt": (0.0, math.inf, "frame mass, kg"),
+                      "Itz": (0.0, math.inf, "frame yaw inertia, kg m^2"),
+                      "Itx": (0.0, math.inf, "frame roll inertia, kg m^2"),
+                      "a0": (0.0, math.inf, "half the contact-point distance, m"),
+                      "dw": (0.0, math.inf, "half the lateral primary-spring distance, m"),
+                      "ds": (0.0, math.inf, "half the lateral secondary-spring distance, m"),
+                      "lt": (0.0, math.inf, "half the wheelbase, m")},
         description="Wang, Ma & Zhang (2024) 7-DOF bogie: S1002/UIC60 contact, Kalker + "
                     "Shen-Hedrick-Elkins creep, flange dead band 9.1 mm")
     prob.contacts = contacts
