@@ -10,6 +10,9 @@ JAX runs in float64 whenever contin is imported.
 
 from . import _x64  # noqa: F401  (enables float64 before anything else touches JAX)
 from ._x64 import require_x64
+from ._problems_path import register as _register_problems
+
+_register_problems()
 
 __version__ = "0.1.0"
 

@@ -10,7 +10,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import tempfile
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -18,7 +17,8 @@ import numpy as np
 
 from .errors import InputError
 
-FORMAT_VERSION = 1
+#: 2: the problem's identity (``problem_identity``) replaces ``problem_source`` (trust model)
+FORMAT_VERSION = 2
 
 
 def _version() -> str:
@@ -65,6 +65,14 @@ class SpecialPoint:
     problem: Any = None
     varying: list | None = None  # both parameters, for points of two-parameter curves
 
+    def resolved_problem(self):
+        """The problem this point belongs to, resolved through its branch when it was loaded
+        from a file (a built-in name; a user's problem only when given): raises the trust
+        model's :class:`InputError` when it cannot be."""
+        if self.problem is None and getattr(self, "_branch", None) is not None:
+            self.problem = self._branch.problem
+        return self.problem
+
     def to_dict(self) -> dict:
         """The JSON form used by ``--json`` (contract 3)."""
         return {"type": self.type, "label": self.label, "index": int(self.index),
@@ -86,7 +94,7 @@ class Branch:
     """
 
     def __init__(self, kind: str, param: str, arrays: dict, special_points: list, *,
-                 problem=None, problem_name: str = "", problem_source: str | None = None,
+                 problem=None, problem_name: str = "", identity: dict | None = None,
                  params: dict | None = None, state_names=(), varying=None, settings=None,
                  status: str = "completed", message: str = "", stats=None, version=None):
         self.kind = kind
@@ -95,7 +103,12 @@ class Branch:
         self.special_points = list(special_points)
         self._problem = problem
         self.problem_name = problem_name
-        self.problem_source = problem_source
+        #: what the file records of the problem (never code): docs/reliability.md
+        self.identity = dict(identity or (problem.identity if problem is not None else
+                                          {"kind": "python", "name": problem_name}))
+        self.file: str | None = None  # the file it was loaded from
+        self._given = None            # a problem the user gave for it (load(problem=...))
+        self._trust = False
         self.params = dict(params or {})
         self.state_names = tuple(state_names)
         self.varying = list(varying or [param])
@@ -106,6 +119,7 @@ class Branch:
         self.contin_version = version or _version()
         for sp in self.special_points:
             sp.problem = problem if problem is not None else sp.problem
+            sp._branch = self
 
     # -- table access -----------------------------------------------------------------------
     def __getattr__(self, name):
@@ -119,11 +133,13 @@ class Branch:
 
     @property
     def problem(self):
-        """The problem, rebuilt from its source and parameter values for a loaded branch."""
-        if self._problem is None and self.problem_source:
-            from .problem import load_problem
+        """The problem, for a loaded branch resolved by the trust model: a built-in name from
+        ``problems/``, a user's problem only when given to :func:`load` (``problem=``)."""
+        if self._problem is None:
+            from .problem import problem_for_file
 
-            base = load_problem(self.problem_source)
+            base = problem_for_file(self.identity, self.file or "the branch", self._given,
+                                    self._trust)
             known = {k: v for k, v in self.params.items() if k in base.params}
             self._problem = base.with_params(**known)
             for sp in self.special_points:
@@ -146,14 +162,11 @@ class Branch:
     def point(self, label: str) -> SpecialPoint:
         """The special point with this label (e.g. ``"H1"``), for restarts."""
         for sp in self.special_points:
-            if sp.label == label:
-                try:
-                    _ = self.problem  # attach the problem if it can be rebuilt
-                except Exception:  # noqa: BLE001  (the caller may supply the problem itself)
-                    pass
+            if sp.label.lower() == str(label).lower():
                 return sp
-        raise InputError(f"no special point labelled {label!r} on this branch; its labels are: "
-                         f"{', '.join(self.labels()) or 'none'}")
+        where = f" of {self.file}" if self.file else ""
+        raise InputError(f"no special point labelled {label!r} on this branch{where}; its labels "
+                         f"are: {', '.join(self.labels()) or 'none'}")
 
     def to_dataframe(self):
         """A pandas table: one column per varying parameter, per state, and the diagnostics."""
@@ -190,7 +203,7 @@ class Branch:
         """The ``--json`` summary (contract 3)."""
         return {"kind": self.kind, "problem": self.problem_name, "param": self.param,
                 "n_points": len(self), "file": file, "status": self.status,
-                "message": self.message,
+                "message": self.message, "problem_identity": _jsonable(self.identity),
                 "special_points": [sp.to_dict() for sp in self.special_points]}
 
     def __repr__(self):
@@ -199,105 +212,262 @@ class Branch:
 
     # -- files --------------------------------------------------------------------------------
     def save(self, path: str) -> str:
-        """Write the branch to an HDF5 file (atomically: a crash never leaves half a file)."""
+        """Write the branch to an HDF5 file, atomically (contin.io: a crash never leaves half a
+        file)."""
         import h5py
 
-        path = os.fspath(path)
-        d = os.path.dirname(os.path.abspath(path))
-        fd, tmp = tempfile.mkstemp(suffix=".h5.tmp", dir=d)
-        os.close(fd)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # the permissions of an ordinary new file
-        try:
-            with h5py.File(tmp, "w") as f:
-                a = f.attrs
-                a["contin_version"] = self.contin_version
-                a["format_version"] = FORMAT_VERSION
-                a["kind"] = self.kind
-                a["param"] = self.param
-                a["problem_name"] = self.problem_name
-                a["problem_source"] = self.problem_source or ""
-                a["params"] = json.dumps(_jsonable(self.params))
-                a["state_names"] = json.dumps(list(self.state_names))
-                a["varying"] = json.dumps(self.varying)
-                a["settings"] = json.dumps(_jsonable(self.settings))
-                a["status"] = self.status
-                a["message"] = self.message
-                a["stats"] = json.dumps(_jsonable(self.stats))
-                g = f.create_group("points")
-                for key, arr in self.arrays.items():
-                    g.create_dataset(key, data=np.asarray(arr))
-                s = f.create_group("special_points")
-                dt = np.dtype([("label", h5py.string_dtype()), ("type", h5py.string_dtype()),
-                               ("index", "i8"), ("converged", "?")])
-                table = np.array([(sp.label, sp.type, sp.index, sp.converged)
-                                  for sp in self.special_points], dtype=dt)
-                s.create_dataset("table", data=table, dtype=dt)
-                for i, sp in enumerate(self.special_points):
-                    h = s.create_group(f"{i:04d}_{sp.label}")
-                    h.attrs["type"] = sp.type
-                    h.attrs["label"] = sp.label
-                    h.attrs["index"] = int(sp.index)
-                    h.attrs["converged"] = bool(sp.converged)
-                    h.attrs["param"] = sp.param
-                    h.attrs["branch_kind"] = sp.branch_kind
-                    h.attrs["params"] = json.dumps(_jsonable(sp.params))
-                    if sp.varying:
-                        h.attrs["varying"] = json.dumps(list(sp.varying))
-                    h.attrs["data"] = json.dumps(_jsonable(sp.data))
-                    h.create_dataset("x", data=np.asarray(sp.x, dtype=float))
-                    if sp.tangent is not None:
-                        h.create_dataset("tangent", data=np.asarray(sp.tangent, dtype=float))
-            os.replace(tmp, path)
-        finally:
-            if os.path.exists(tmp):
-                os.remove(tmp)
-        return path
+        from .io import atomic_h5
+
+        def fill(f):
+            a = f.attrs
+            a["contin_version"] = self.contin_version
+            a["format_version"] = FORMAT_VERSION
+            a["kind"] = self.kind
+            a["param"] = self.param
+            a["problem_name"] = self.problem_name
+            a["problem_identity"] = json.dumps(_jsonable(self.identity))
+            a["params"] = json.dumps(_jsonable(self.params))
+            a["state_names"] = json.dumps(list(self.state_names))
+            a["varying"] = json.dumps(self.varying)
+            a["settings"] = json.dumps(_jsonable(self.settings))
+            a["status"] = self.status
+            a["message"] = self.message
+            a["stats"] = json.dumps(_jsonable(self.stats))
+            g = f.create_group("points")
+            for key, arr in self.arrays.items():
+                g.create_dataset(key, data=np.asarray(arr))
+            s = f.create_group("special_points")
+            dt = np.dtype([("label", h5py.string_dtype()), ("type", h5py.string_dtype()),
+                           ("index", "i8"), ("converged", "?")])
+            table = np.array([(sp.label, sp.type, sp.index, sp.converged)
+                              for sp in self.special_points], dtype=dt)
+            s.create_dataset("table", data=table, dtype=dt)
+            for i, sp in enumerate(self.special_points):
+                h = s.create_group(f"{i:04d}_{sp.label}")
+                h.attrs["type"] = sp.type
+                h.attrs["label"] = sp.label
+                h.attrs["index"] = int(sp.index)
+                h.attrs["converged"] = bool(sp.converged)
+                h.attrs["param"] = sp.param
+                h.attrs["branch_kind"] = sp.branch_kind
+                h.attrs["params"] = json.dumps(_jsonable(sp.params))
+                if sp.varying:
+                    h.attrs["varying"] = json.dumps(list(sp.varying))
+                h.attrs["data"] = json.dumps(_jsonable(sp.data))
+                h.create_dataset("x", data=np.asarray(sp.x, dtype=float))
+                if sp.tangent is not None:
+                    h.create_dataset("tangent", data=np.asarray(sp.tangent, dtype=float))
+
+        return atomic_h5(os.fspath(path), fill)
 
 
-def load(path: str) -> Branch:
-    """Read a branch written by :meth:`Branch.save`."""
-    import h5py
+def _legacy_identity(source: str, name: str) -> dict:
+    """The identity of a format-1 file from its ``problem_source`` (read as text, never loaded):
+    a built-in name stays one; anything else is a user's problem without a SHA-256."""
+    from .problem import builtin_problems
+
+    if source and source.isidentifier() and source in builtin_problems():
+        return {"kind": "builtin", "name": source}
+    return {"kind": "legacy", "name": name, "source": source}
+
+
+def read_header(path: str) -> dict:
+    """A branch file's attributes (kind, problem identity, status, ...) after validation,
+    without its arrays and without resolving its problem (``contin info``)."""
+    from .io import BRANCH_KINDS, open_h5, reading
+
+    with open_h5(path, BRANCH_KINDS, newest=FORMAT_VERSION, what="branch file") as f, \
+            reading(path):
+        return _header(f, path)
+
+
+def _header(f, path: str) -> dict:
+    from .io import _attr, json_attr
+
+    for key in ("param", "problem_name", "status"):
+        if key not in f.attrs:
+            raise InputError(f"{path}: damaged branch file (attribute {key!r} is missing)")
+    version = int(f.attrs.get("format_version", 1))
+    name = str(_attr(f, "problem_name"))
+    if version >= 2:
+        identity = json_attr(f, "problem_identity", path)
+        if not isinstance(identity, dict) or "kind" not in identity:
+            raise InputError(f"{path}: damaged branch file (problem_identity is not an "
+                             "identity record)")
+    else:
+        identity = _legacy_identity(str(_attr(f, "problem_source", "")), name)
+    return {"kind": str(_attr(f, "kind")), "format_version": version,
+            "contin_version": str(_attr(f, "contin_version", "?")),
+            "param": str(_attr(f, "param")), "problem_name": name, "identity": identity,
+            "status": str(_attr(f, "status")), "message": str(_attr(f, "message", "")),
+            "params": json_attr(f, "params", path), "state_names": json_attr(f, "state_names",
+                                                                             path),
+            "varying": json_attr(f, "varying", path, default=[str(_attr(f, "param"))]),
+            "settings": json_attr(f, "settings", path, default={}),
+            "stats": json_attr(f, "stats", path, default={})}
+
+
+def load(path: str, problem=None, trust_changed_problem: bool = False) -> Branch:
+    """Read and validate a branch written by :meth:`Branch.save`.
+
+    ``problem``: the problem to restart with when the file was computed with a user's problem
+    (a path, ``module:attr`` or a :class:`Problem`); checked against the recorded SHA-256 of its
+    source, refused on a mismatch unless ``trust_changed_problem``.  Built-in problems need
+    nothing.  Nothing named inside the file is ever imported or executed.  A damaged, foreign or
+    newer file raises one :class:`InputError` line."""
+    from .io import BRANCH_KINDS, open_h5, reading
 
     path = os.fspath(path)
-    if not os.path.exists(path):
-        raise InputError(f"branch file {path!r} does not exist")
-    try:
-        f = h5py.File(path, "r")
-    except OSError as e:
-        raise InputError(f"{path!r} is not an HDF5 branch file ({e})") from None
-    with f:
-        a = f.attrs
-        if "kind" not in a or "points" not in f:
-            raise InputError(f"{path!r} is an HDF5 file but not a contin branch file")
+    with open_h5(path, BRANCH_KINDS, newest=FORMAT_VERSION, what="branch file") as f, \
+            reading(path):
+        head = _header(f, path)
+        if "points" not in f or "values" not in f["points"] or "x" not in f["points"]:
+            raise InputError(f"{path}: damaged branch file (no points/values or points/x)")
         arrays = {k: f["points"][k][()] for k in f["points"]}
+        n_pts = len(arrays["values"])
+        if n_pts < 1 or arrays["values"].ndim != 1 or arrays["values"].dtype.kind != "f":
+            raise InputError(f"{path}: damaged branch file (points/values must be a non-empty "
+                             "float array)")
+        n = len(head["state_names"]) or arrays["x"].shape[-1]
+        if arrays["x"].shape != (n_pts, n):
+            raise InputError(f"{path}: damaged branch file (points/x has shape "
+                             f"{arrays['x'].shape}, expected ({n_pts}, {n}))")
+        for key, arr in arrays.items():
+            if key not in ("orbits", "orbit_index") and (arr.ndim == 0 or len(arr) != n_pts):
+                raise InputError(f"{path}: damaged branch file (points/{key} has "
+                                 f"{arr.shape[0] if arr.ndim else 0} rows for {n_pts} points)")
+        if "special_points" not in f:
+            raise InputError(f"{path}: damaged branch file (no special_points group)")
         sps = []
         for name in sorted(k for k in f["special_points"] if k != "table"):
             h = f["special_points"][name]
-            sps.append(SpecialPoint(
+            sp = SpecialPoint(
                 type=str(h.attrs["type"]), label=str(h.attrs["label"]),
                 index=int(h.attrs["index"]), params=json.loads(h.attrs["params"]),
                 x=h["x"][()], data=json.loads(h.attrs["data"]),
                 converged=bool(h.attrs["converged"]),
                 tangent=h["tangent"][()] if "tangent" in h else None,
                 branch_kind=str(h.attrs["branch_kind"]), param=str(h.attrs["param"]),
-                varying=json.loads(h.attrs["varying"]) if "varying" in h.attrs else None))
-        return Branch(
-            str(a["kind"]), str(a["param"]), arrays, sps,
-            problem_name=str(a["problem_name"]),
-            problem_source=str(a["problem_source"]) or None,
-            params=json.loads(a["params"]), state_names=json.loads(a["state_names"]),
-            varying=json.loads(a["varying"]), settings=json.loads(a["settings"]),
-            status=str(a["status"]), message=str(a["message"]),
-            stats=json.loads(a["stats"]), version=str(a["contin_version"]))
+                varying=json.loads(h.attrs["varying"]) if "varying" in h.attrs else None)
+            if not 0 <= sp.index < n_pts or np.shape(sp.x) != (n,):
+                raise InputError(f"{path}: damaged branch file (special point {sp.label} has "
+                                 f"index {sp.index} of {n_pts} points, or a state of shape "
+                                 f"{np.shape(sp.x)})")
+            sps.append(sp)
+        if len({sp.label for sp in sps}) != len(sps):
+            raise InputError(f"{path}: damaged branch file (special point labels repeat)")
+    b = Branch(head["kind"], head["param"], arrays, sps, problem_name=head["problem_name"],
+               identity=head["identity"], params=head["params"],
+               state_names=head["state_names"], varying=head["varying"],
+               settings=head["settings"], status=head["status"], message=head["message"],
+               stats=head["stats"], version=head["contin_version"])
+    b.file = path
+    if problem is not None:
+        b._given, b._trust = problem, bool(trust_changed_problem)
+        _ = b.problem  # check it now: a mismatch is the user's to see at once
+    elif trust_changed_problem:
+        b._trust = True
+    return b
 
 
 def parse_file_label(spec: str) -> tuple[str, str]:
-    """Split ``FILE:LABEL`` (the label after the last colon)."""
+    """Split ``FILE:LABEL`` (the label after the last colon; labels are case-insensitive)."""
     if ":" not in spec:
         raise InputError(f"{spec!r}: expected FILE:LABEL, e.g. eq.h5:H1")
     file, label = spec.rsplit(":", 1)
     if not file or not label:
         raise InputError(f"{spec!r}: expected FILE:LABEL, e.g. eq.h5:H1")
     return file, label
+
+
+def joined(old: Branch, new: Branch) -> Branch:
+    """A resumed branch: ``old`` without its last point (where ``new`` starts, re-converged) and
+    its final EP, then ``new`` without its first EP; labels renumbered along the branch."""
+    k = len(old) - 1
+    arrays = {}
+    for key, b in new.arrays.items():
+        if key in ("orbits", "orbit_index"):
+            continue
+        a = old.arrays.get(key)
+        if a is None or a.ndim != b.ndim:
+            raise InputError(f"cannot resume: the saved branch has no matching {key!r} data")
+        a = a[:k]
+        if a.ndim == 2 and a.shape[1] != b.shape[1]:  # e.g. padded multipliers
+            w = max(a.shape[1], b.shape[1])
+            pad = lambda z: np.concatenate([z, np.full((len(z), w - z.shape[1]), np.nan,
+                                                       dtype=np.result_type(a, b))], axis=1)
+            a, b = pad(a), pad(b)
+        arrays[key] = np.concatenate([a, b])
+    if "orbit_index" in new.arrays:
+        keep = old.arrays.get("orbit_index", np.zeros(0, int)) < k
+        parts_i = [old.arrays["orbit_index"][keep]] if keep.any() else []
+        parts_o = [old.arrays["orbits"][keep]] if keep.any() else []
+        arrays["orbit_index"] = np.concatenate(parts_i + [new.arrays["orbit_index"] + k])
+        arrays["orbits"] = np.concatenate(parts_o + [new.arrays["orbits"]])
+    sps = [sp for sp in old.special_points if sp.index < k]
+    for sp in new.special_points:
+        if sp.type == "EP" and sp.index == 0:
+            continue
+        sp.index += k
+        sps.append(sp)
+    sps.sort(key=lambda sp: sp.index)
+    counter: dict = {}
+    for sp in sps:
+        counter[sp.type] = counter.get(sp.type, 0) + 1
+        sp.label = f"{sp.type}{counter[sp.type]}"
+    stats = dict(new.stats)
+    stats["resumed_at_point"] = k
+    return Branch(new.kind, new.param, arrays, sps, problem=new._problem,
+                  problem_name=new.problem_name, identity=new.identity, params=new.params,
+                  state_names=new.state_names, varying=new.varying, settings=new.settings,
+                  status=new.status, message=new.message, stats=stats)
+
+
+def resumable(resume, kind: str, problem_name: str, param: str, problem=None) -> Branch:
+    """The branch an interrupted or unfinished run left (a :class:`Branch`, its file, or
+    ``NAME.h5`` whose ``NAME.partial.h5`` exists), checked to be of this kind, problem and
+    parameter and not already at its stop value."""
+    from .io import partial_path
+
+    if not isinstance(resume, Branch):
+        path = os.fspath(resume)
+        part = partial_path(path)
+        if not path.endswith(".partial.h5") and os.path.exists(part):
+            path = part
+        if not os.path.exists(path):
+            raise InputError(f"nothing to resume: neither {part} nor {path} exists")
+        resume = load(path, problem=problem)
+    old = resume
+    if old.kind != kind or old.param != param or old.problem_name != problem_name:
+        raise InputError(
+            f"cannot resume: the file holds a {old.kind} branch of {old.problem_name!r} in "
+            f"{old.param!r}, not a {kind} branch of {problem_name!r} in {param!r}")
+    if old.status in ("completed", "bound", "left_window"):
+        raise InputError(f"nothing to resume: the branch already ended ({old.status}: "
+                         f"{old.message})")
+    if "u" not in old.arrays and kind != "equilibria":
+        raise InputError("cannot resume: the file was written by an older contin without the "
+                         "continuation vectors (points/u); run it again")
+    return old
+
+
+def resumed_settings(old: Branch, settings):
+    """The settings of the run being resumed (its resolved step sizes; not its max_steps), with
+    any given
+    explicitly in ``settings`` (a Settings or dict; None keeps all) taking precedence."""
+    import dataclasses
+
+    from .continuation import Settings
+
+    names = {f.name for f in dataclasses.fields(Settings)}
+    # the step sizes and tolerances carry over; the step budget starts afresh
+    base = {k: v for k, v in old.settings.items() if k in names and k != "max_steps"}
+    if settings is None:
+        given = {}
+    elif isinstance(settings, dict):
+        given = settings
+    else:
+        default = Settings()
+        given = {k: getattr(settings, k) for k in names
+                 if getattr(settings, k) != getattr(default, k)}
+    return Settings(**{**base, **given})

@@ -19,7 +19,11 @@ through 0, ``det A`` changes sign), BT (``ω → 0``: the curve ends there). A c
 
 from __future__ import annotations
 
+import contextlib
+import contextvars
+import dataclasses
 import math
+import os
 
 import jax
 import jax.numpy as jnp
@@ -27,9 +31,10 @@ import numpy as np
 
 from . import continuation as cont
 from ._x64 import require_x64
-from .branch import Branch, SpecialPoint
+from .branch import Branch, SpecialPoint, joined, resumable, resumed_settings
 from .continuation import Point, Settings, TestFunction
 from .errors import InputError, NumericalError
+from .io import RunOutput
 from .normal_forms import (complex_form, hopf_coefficients, multilinear,
                            second_lyapunov_coefficient)
 from .problem import Problem, load_problem
@@ -50,7 +55,7 @@ def _setup(start, kind: str, what: str, param: str, stop, log, problem, settings
     log scale. Returns ``(problem, p1, log, s_start, s_stop, settings, window)``."""
     if not isinstance(start, SpecialPoint) or start.type != kind:
         raise InputError(f"{what}: start must be an {kind} special point")
-    problem = load_problem(problem) if problem is not None else start.problem
+    problem = load_problem(problem) if problem is not None else start.resolved_problem()
     if problem is None:
         raise InputError(f"{start.label}: the problem it belongs to is unknown; pass problem=")
     p1 = start.param
@@ -62,6 +67,7 @@ def _setup(start, kind: str, what: str, param: str, stop, log, problem, settings
     stop = float(stop)
     if not math.isfinite(stop):
         raise InputError(f"stop value must be finite, got {stop}")
+    problem.check_value(param, stop, "the stop value")
     v2 = problem.params[param]
     if stop == v2:
         raise InputError(f"the stop value {param}={stop:g} equals the start value")
@@ -77,7 +83,12 @@ def _setup(start, kind: str, what: str, param: str, stop, log, problem, settings
     settings = _curve_settings(settings, span, bool(log))
     window = (min(s_start, s_stop) - settings.span_factor * span,
               max(s_start, s_stop) + settings.span_factor * span)
-    return problem, p1, bool(log), s_start, s_stop, settings, window
+    if log:
+        (lo, hi), bounds = problem.param_window(param, (10.0 ** window[0], 10.0 ** window[1]))
+        window = (math.log10(lo), math.log10(hi))
+    else:
+        window, bounds = problem.param_window(param, window)
+    return problem, p1, bool(log), s_start, s_stop, settings, (window, bounds)
 
 
 def _compiled(problem: Problem):
@@ -135,6 +146,17 @@ class _TwoParameterCurve:
         p[self.k1], p[self.k2] = self.params_at(u)
         return p
 
+    def _domain_end(self, pt: Point):
+        """``("bound", message)`` where the first parameter leaves its domain (a speed <= 0)."""
+        p1, p2 = self.params_at(pt.u)
+        if self.p1 in self.problem.param_bounds:
+            lo, hi, what = self.problem.param_bounds[self.p1]
+            if not lo < p1 < hi:
+                return ("bound", f"{self.p1} ({what}) reached the edge of its domain "
+                        f"({self.problem.describe_bounds(self.p1)}) at {self.p1}={p1:.6g}, "
+                        f"{self.p2}={p2:.8g}")
+        return None
+
 
 class HopfCurve(_TwoParameterCurve):
     """Hopf points of ``problem`` in the parameters ``(p1, p2)``."""
@@ -183,6 +205,9 @@ class HopfCurve(_TwoParameterCurve):
         return info
 
     def check(self, pt: Point):
+        end = self._domain_end(pt)
+        if end is not None:
+            return end
         p1, p2 = self.params_at(pt.u)
         if abs(p1) > self.p1_max:
             return ("completed", f"{self.p1} grows without bound along the Hopf curve "
@@ -235,9 +260,9 @@ class HopfCurve(_TwoParameterCurve):
         return {"omega": self.omega(pt.u)}, abs(float(pt.u[3 * self.n])) < 1e-5
 
 
-def hopf_curve(start: SpecialPoint, param: str, stop: float, settings=None, *,
-               log: bool | None = None, problem=None, p1_max: float | None = None,
-               on_point=None) -> Branch:
+def _hopf_curve(start: SpecialPoint, param: str, stop: float, settings=None, *,
+                log: bool | None = None, problem=None, p1_max: float | None = None,
+                on_point=None) -> Branch:
     """Continue a Hopf point in its branch's parameter and ``param`` up to ``param = stop``.
 
     Parameters
@@ -257,7 +282,7 @@ def hopf_curve(start: SpecialPoint, param: str, stop: float, settings=None, *,
     ``GH`` (with ``l2``), ``ZH``, ``BT`` and ``EP``.
     """
     require_x64()
-    problem, p1, log, s_start, s_stop, settings, window = _setup(
+    problem, p1, log, s_start, s_stop, settings, (window, bounds) = _setup(
         start, "H", "hopf_curve", param, stop, log, problem, settings)
     n = problem.n
     fns = _compiled(problem)
@@ -287,7 +312,8 @@ def hopf_curve(start: SpecialPoint, param: str, stop: float, settings=None, *,
                              f"{start.label}; is it a simple Hopf point?")
     direction = 1 if s_stop > s_start else -1
     first.t = first.t * direction  # the corrector orients it with e (towards larger s2)
-    result = cont.run(curve, first, correct, settings, s_stop, window, on_point=on_point)
+    result = _run(curve, first, correct, settings, s_stop, window, bounds, on_point,
+                  lambda r: _build(r, curve, start, settings))
     bts = [(i, h) for i, h in result.hits if h.type == "BT"]
     if bts:
         # ω → 0: the Hopf curve ends at the Bogdanov–Takens point, where it meets the fold curve
@@ -383,6 +409,7 @@ def _build(result, curve: HopfCurve, start: SpecialPoint, settings) -> Branch:
     l1 = np.array([np.nan if pt.info["l1"] is None else pt.info["l1"] for pt in pts])
     rec1 = np.array([np.nan if pt.info["c1"] is None else pt.info["c1"].real for pt in pts])
     arrays = {"values": P[:, 1], "param_values": P, "x": U[:, :n],
+              "u": U,  # the whole continuation vector: for resuming
               "omega": np.array([pt.info["omega"] for pt in pts]),
               "l1": l1, "re_c1": rec1,
               "stable": np.zeros(len(pts), dtype=bool), "n_unstable": np.zeros(len(pts), int),
@@ -421,8 +448,9 @@ def _build(result, curve: HopfCurve, start: SpecialPoint, settings) -> Branch:
     settings_d = dict(settings.__dict__)
     settings_d["log"] = curve.log
     settings_d["log1"] = curve.log1
+    settings_d["p1_max"] = curve.p1_max
     return Branch("hopf_curve", curve.p2, arrays, sps, problem=problem,
-                  problem_name=problem.name, problem_source=problem.source, params=base,
+                  problem_name=problem.name, params=base,
                   state_names=problem.state_names, varying=[curve.p1, curve.p2],
                   settings=settings_d, status=result.status, message=message,
                   stats=result.stats)
@@ -538,15 +566,15 @@ class FoldCurve(HopfCurve):
         return {"omega": float(up[np.argmin(np.abs(up.real))].imag)}, True
 
 
-def fold_curve(start: SpecialPoint, param: str, stop: float, settings=None, *,
-               log: bool | None = None, problem=None, on_point=None) -> Branch:
+def _fold_curve(start: SpecialPoint, param: str, stop: float, settings=None, *,
+                log: bool | None = None, problem=None, on_point=None, p1_max=None) -> Branch:
     """Continue a fold (``LP``) of equilibria in its branch's parameter and ``param``.
 
     Special points: ``CP`` (cusp), ``BT`` (Bogdanov–Takens), ``ZH`` (zero-Hopf), ``EP``.
     Same conventions as :func:`hopf_curve`.
     """
     require_x64()
-    problem, p1, log, s_start, s_stop, settings, window = _setup(
+    problem, p1, log, s_start, s_stop, settings, (window, bounds) = _setup(
         start, "LP", "fold_curve", param, stop, log, problem, settings)
     n = problem.n
     fns = _fold_compiled(problem)
@@ -556,7 +584,8 @@ def fold_curve(start: SpecialPoint, param: str, stop: float, settings=None, *,
     w = w / (w @ w)
     p1_0 = float(start.params[p1])
     log1 = bool(log) and p1_0 > 0
-    curve = FoldCurve(problem, p1, param, bool(log), w, 1e4 * max(abs(p1_0), 1.0), log1)
+    curve = FoldCurve(problem, p1, param, bool(log), w,
+                      p1_max if p1_max is not None else 1e4 * max(abs(p1_0), 1.0), log1)
     correct = cont.Corrector(fns["correct"], curve, settings)
     u0 = np.concatenate([x, w, [math.log10(p1_0) if log1 else p1_0, s_start]])
     e = np.zeros_like(u0)
@@ -566,17 +595,20 @@ def fold_curve(start: SpecialPoint, param: str, stop: float, settings=None, *,
         raise NumericalError(f"Newton's method did not converge on the fold curve at "
                              f"{start.label}; is it a simple fold?")
     first.t = first.t * (1 if s_stop > s_start else -1)
-    result = cont.run(curve, first, correct, settings, s_stop, window, on_point=on_point)
-    branch = _build(result, curve, start, settings)
-    branch.kind = "fold_curve"
-    for sp in branch.special_points:
-        sp.branch_kind = "fold_curve"
-    branch.arrays.pop("omega", None)
-    branch.arrays.pop("l1", None)
-    branch.arrays.pop("re_c1", None)
-    branch.arrays["a"] = np.array([np.nan if pt.info["a"] is None else pt.info["a"]
-                                   for pt in result.points])
-    return branch
+
+    def finish(result):
+        branch = _build(result, curve, start, settings)
+        branch.kind = "fold_curve"
+        for sp in branch.special_points:
+            sp.branch_kind = "fold_curve"
+        for key in ("omega", "l1", "re_c1"):
+            branch.arrays.pop(key, None)
+        branch.arrays["a"] = np.array([np.nan if pt.info["a"] is None else pt.info["a"]
+                                       for pt in result.points])
+        return branch
+
+    return finish(_run(curve, first, correct, settings, s_stop, window, bounds, on_point,
+                       finish))
 
 
 # -- fold-of-cycles (LPC) curves --------------------------------------------------------------------
@@ -650,9 +682,12 @@ class LPCCurve(HopfCurve):
                 "c1": None, "l1": None}
 
     def check(self, pt: Point):
+        end = self._domain_end(pt)
+        if end is not None:
+            return end
         T = float(pt.u[self.n])
         if not T > 0:
-            return ("failed", f"the period became {T:.3g}: the LPC curve collapsed")
+            return ("newton_failed", f"the period became {T:.3g}: the LPC curve collapsed")
         if pt.info["ptp"] < 0.02 * self.ptp0:
             p1, p2 = self.params_at(pt.u)
             return ("completed", f"the cycles at the fold shrink onto the equilibrium near "
@@ -661,8 +696,9 @@ class LPCCurve(HopfCurve):
         return None
 
 
-def lpc_curve(start: SpecialPoint, param: str, stop: float, settings=None, *,
-              log: bool | None = None, problem=None, shooting=None, on_point=None) -> Branch:
+def _lpc_curve(start: SpecialPoint, param: str, stop: float, settings=None, *,
+               log: bool | None = None, problem=None, shooting=None, on_point=None,
+               p1_max=None) -> Branch:
     """Continue a fold of cycles (``LPC`` of a cycle branch) in its parameter and ``param``: the
     nonlinear critical speed as a function of a second parameter. Single shooting, dense."""
     from .cycles import Shooting
@@ -670,8 +706,8 @@ def lpc_curve(start: SpecialPoint, param: str, stop: float, settings=None, *,
     require_x64()
     if isinstance(start, SpecialPoint) and start.type == "GH":
         lpc = _lpc_near_gh(start, param, problem, shooting)
-        branch = lpc_curve(lpc, param, stop, settings, log=log, problem=lpc.problem,
-                           shooting=shooting, on_point=on_point)
+        branch = _lpc_curve(lpc, param, stop, settings, log=log, problem=lpc.problem,
+                            shooting=shooting, on_point=on_point, p1_max=p1_max)
         branch.special_points[0].data["reason"] = (
             f"near {start.label}: the fold of the cycles born at the GH point, found on a cycle "
             f"branch at {param}={lpc.params[param]:.8g}")
@@ -679,7 +715,7 @@ def lpc_curve(start: SpecialPoint, param: str, stop: float, settings=None, *,
     if isinstance(start, SpecialPoint) and start.type != "LPC":
         raise InputError("lpc_curve: start must be an LPC special point of a cycle branch, or a "
                          "GH point of a Hopf curve")
-    problem, p1, log, s_start, s_stop, settings, window = _setup(
+    problem, p1, log, s_start, s_stop, settings, (window, bounds) = _setup(
         start, "LPC", "lpc_curve", param, stop, log, problem, settings)
     sh = shooting or Shooting()
     n = problem.n
@@ -717,26 +753,31 @@ def lpc_curve(start: SpecialPoint, param: str, stop: float, settings=None, *,
                              f"{start.label}; is it a simple fold of cycles?")
     curve.accept(first)
     first.t = first.t * (1 if s_stop > s_start else -1)
-    result = cont.run(curve, first, correct, settings, s_stop, window, on_point=on_point)
-    if result.status == "failed" and len(result.points) > 2:
-        a = [p.info["ptp"] for p in result.points[-3:]]
-        if a[-1] < 0.25 * curve.ptp0 and a[-1] < a[-2] < a[-3]:
-            # the shooting system degenerates as the cycles shrink: the curve runs into the GH
-            p1v, p2v = curve.params_at(result.points[-1].u)
-            result.status = "completed"
-            result.message = (f"the cycles at the fold shrink towards the equilibrium (amplitude "
-                              f"{a[-1] / curve.ptp0:.2g} of the first) near {p1}={p1v:.8g}, "
-                              f"{param}={p2v:.8g}: the LPC curve ends at a generalised Hopf (GH) "
-                              "point, where it is born")
-    branch = _build(result, curve, start, settings)
-    branch.kind = "lpc_curve"
-    for sp in branch.special_points:
-        sp.branch_kind = "lpc_curve"
-    for key in ("omega", "l1", "re_c1", "eigenvalues"):
-        branch.arrays.pop(key, None)
-    branch.arrays["period"] = np.array([p.info["period"] for p in result.points])
-    branch.arrays["amplitude"] = np.array([p.info["amplitude"] for p in result.points])
-    return branch
+
+    def finish(result):
+        if result.status == "newton_failed" and len(result.points) > 2:
+            a = [p.info["ptp"] for p in result.points[-3:]]
+            if a[-1] < 0.25 * curve.ptp0 and a[-1] < a[-2] < a[-3]:
+                # the shooting system degenerates as the cycles shrink: the curve runs into GH
+                p1v, p2v = curve.params_at(result.points[-1].u)
+                result.status = "completed"
+                result.message = (f"the cycles at the fold shrink towards the equilibrium "
+                                  f"(amplitude {a[-1] / curve.ptp0:.2g} of the first) near "
+                                  f"{p1}={p1v:.8g}, {param}={p2v:.8g}: the LPC curve ends at a "
+                                  "generalised Hopf (GH) point, where it is born")
+        branch = _build(result, curve, start, settings)
+        branch.kind = "lpc_curve"
+        for sp in branch.special_points:
+            sp.branch_kind = "lpc_curve"
+        for key in ("omega", "l1", "re_c1", "eigenvalues"):
+            branch.arrays.pop(key, None)
+        branch.arrays["period"] = np.array([p.info["period"] for p in result.points])
+        branch.arrays["amplitude"] = np.array([p.info["amplitude"] for p in result.points])
+        branch.settings.update({f"shooting_{k}": v for k, v in dataclasses.asdict(sh).items()})
+        return branch
+
+    return finish(_run(curve, first, correct, settings, s_stop, window, bounds, on_point,
+                       finish))
 
 
 def _lpc_near_gh(gh: SpecialPoint, p2: str, problem, shooting, delta: float = 0.02):
@@ -746,7 +787,7 @@ def _lpc_near_gh(gh: SpecialPoint, p2: str, problem, shooting, delta: float = 0.
     from .cycles import Shooting, cycles
     from .equilibria import equilibria
 
-    problem = load_problem(problem) if problem is not None else gh.problem
+    problem = load_problem(problem) if problem is not None else gh.resolved_problem()
     if problem is None:
         raise InputError(f"{gh.label}: the problem it belongs to is unknown; pass problem=")
     if gh.branch_kind != "hopf_curve" or not gh.varying:
@@ -789,3 +830,139 @@ def _lpc_near_gh(gh: SpecialPoint, p2: str, problem, shooting, delta: float = 0.
                          "Hopf points did not turn back; start the LPC curve from an LPC of a "
                          "cycle branch instead")
 
+
+
+# -- files: output, checkpoints, resume (shared by the three curves) ------------------------------
+
+#: the running curve's output and the branch it resumes, for :func:`_run`
+_OUTPUT = contextvars.ContextVar("contin_curve_output", default=(None, None))
+
+_START_TYPE = {"hopf_curve": "H", "fold_curve": "LP", "lpc_curve": "LPC"}
+
+
+def _run(curve, first, correct, settings, s_stop, window, bounds, on_point, finish):
+    """The engine on a two-parameter curve, checkpointing ``finish(partial run)`` to the output's
+    partial file; when resuming, the first tangent keeps the saved curve's sense."""
+    out, old = _OUTPUT.get()
+    if old is not None and old.tangent.shape[1] >= 2:
+        if float(first.t[-2:] @ old.tangent[-1][-2:]) < 0:
+            first.t = -first.t
+    store, found = [], []
+
+    def on_pt(i, pt):
+        store.append(pt)
+        if on_point:
+            on_point(i, pt)
+        if out is not None and out.due():
+            part = finish(cont.Run(list(store), list(found), "interrupted",
+                                   "partial curve (still running)", 0.0, {}))
+            out.checkpoint((joined(old, part) if old is not None else part).save)
+
+    return cont.run(curve, first, correct, settings, s_stop, window, on_point=on_pt,
+                    on_hit=lambda i, h: found.append((i, h)), bounds=bounds)
+
+
+def _with_output(kind, impl, start, param, stop, settings, output, checkpoint_seconds, resume,
+                 problem, trust, **kw):
+    if resume is None:
+        if output is None:
+            return impl(start, param, stop, settings, problem=problem, **kw)
+        with RunOutput(output, checkpoint_seconds) as out:
+            token = _OUTPUT.set((out, None))
+            try:
+                branch = impl(start, param, stop, settings, problem=problem, **kw)
+            finally:
+                _OUTPUT.reset(token)
+            branch.file = out.finish(branch.save, branch.status == "interrupted")
+            return branch
+    old = resume
+    if not isinstance(old, Branch):
+        from .branch import load
+        from .io import partial_path
+
+        path = os.fspath(old)
+        if not path.endswith(".partial.h5") and os.path.exists(partial_path(path)):
+            path = partial_path(path)
+        if not os.path.exists(path):
+            raise InputError(f"nothing to resume: neither {partial_path(path)} nor {path} exists")
+        old = load(path, problem=problem, trust_changed_problem=trust)
+    p1, p2 = old.varying
+    old = resumable(old, kind, old.problem_name, p2)
+    prob = load_problem(problem) if problem is not None else old.problem
+    params = dict(old.params)
+    params[p1], params[p2] = (float(v) for v in old.param_values[-1])
+    n = prob.n
+    data = {}
+    tangent = None
+    if kind == "hopf_curve":
+        data["omega"] = float(old.omega[-1])
+    if kind == "lpc_curve":
+        data["period"] = float(old.period[-1])
+        u = np.asarray(old.u[-1], float)
+        w = u[n + 1: 2 * n + 2]
+        tangent = np.append(w, 0.0) / np.linalg.norm(w)
+        names = {f.name for f in dataclasses.fields(_shooting_cls())}
+        kw["shooting"] = _shooting_cls()(**{k[9:]: v for k, v in old.settings.items()
+                                            if k.startswith("shooting_") and k[9:] in names})
+    last = SpecialPoint(_START_TYPE[kind], f"{_START_TYPE[kind]}", len(old) - 1, params,
+                        np.asarray(old.x[-1], float), data, True, tangent=tangent,
+                        branch_kind="cycles" if kind == "lpc_curve" else "equilibria",
+                        param=p1, problem=prob.with_params(**{k: v for k, v in params.items()
+                                                              if k in prob.params}))
+    settings = resumed_settings(old, settings)
+    kw.update(log=old.settings.get("log"), p1_max=old.settings.get("p1_max"))
+    with (RunOutput(output, checkpoint_seconds, resuming=True) if output
+          else contextlib.nullcontext()) as out:
+        token = _OUTPUT.set((out, old))
+        try:
+            new = impl(last, p2, stop, settings, problem=last.problem, **kw)
+        finally:
+            _OUTPUT.reset(token)
+        new.special_points[0].data["reason"] = f"resumed at point {len(old) - 1}"
+        branch = joined(old, new)
+        if out is not None:
+            branch.file = out.finish(branch.save, branch.status == "interrupted")
+        return branch
+
+
+def _shooting_cls():
+    from .cycles import Shooting
+
+    return Shooting
+
+
+def hopf_curve(start: SpecialPoint | None, param: str, stop: float, settings=None, *,
+               log: bool | None = None, problem=None, p1_max: float | None = None,
+               on_point=None, output: str | None = None, checkpoint_seconds: float = 2.0,
+               resume=None, trust_changed_problem: bool = False) -> Branch:
+    return _with_output("hopf_curve", _hopf_curve, start, param, stop, settings, output,
+                        checkpoint_seconds, resume, problem, trust_changed_problem, log=log,
+                        p1_max=p1_max, on_point=on_point)
+
+
+def fold_curve(start: SpecialPoint | None, param: str, stop: float, settings=None, *,
+               log: bool | None = None, problem=None, on_point=None,
+               output: str | None = None, checkpoint_seconds: float = 2.0, resume=None,
+               trust_changed_problem: bool = False) -> Branch:
+    return _with_output("fold_curve", _fold_curve, start, param, stop, settings, output,
+                        checkpoint_seconds, resume, problem, trust_changed_problem, log=log,
+                        on_point=on_point)
+
+
+def lpc_curve(start: SpecialPoint | None, param: str, stop: float, settings=None, *,
+              log: bool | None = None, problem=None, shooting=None, on_point=None,
+              output: str | None = None, checkpoint_seconds: float = 2.0, resume=None,
+              trust_changed_problem: bool = False) -> Branch:
+    return _with_output("lpc_curve", _lpc_curve, start, param, stop, settings, output,
+                        checkpoint_seconds, resume, problem, trust_changed_problem, log=log,
+                        shooting=shooting, on_point=on_point)
+
+
+_DOC_FILES = """
+
+    ``output``: the curve file ``NAME.h5`` (``NAME.partial.h5`` while it runs or when
+    interrupted); ``resume``: a curve (or its file) whose run was interrupted, failed or hit
+    max_steps — it goes on from its last point towards ``stop`` (``start`` may be None)."""
+hopf_curve.__doc__ = (_hopf_curve.__doc__ or "") + _DOC_FILES
+fold_curve.__doc__ = (_fold_curve.__doc__ or "") + _DOC_FILES
+lpc_curve.__doc__ = (_lpc_curve.__doc__ or "") + _DOC_FILES

@@ -142,13 +142,21 @@ class Hit:
     converged: bool
 
 
+#: every status a run can end with; exit status 0 for the first four, 1 for the numerical
+#: failures, 130/143 (the signal) for ``interrupted`` (design.md contract 5)
+STATUSES = ("completed", "bound", "left_window", "max_steps", "newton_failed", "diverged",
+            "interrupted")
+FAILED = ("newton_failed", "diverged")
+
+
 @dataclass
 class Run:
     """What the engine returns: points along the curve, special points (by point index), status."""
 
     points: list
     hits: list          # (index into points, Hit)
-    status: str         # "completed", "failed", "interrupted"
+    status: str         # one of STATUSES
+
     message: str
     seconds: float
     stats: dict
@@ -301,15 +309,19 @@ def _shown(curve, value: float) -> float:
 def run(curve, start: Point, correct: Corrector, settings: Settings, stop: float,
         window: tuple[float, float], *, ignore_at_start: Sequence[str] = (),
         on_point: Callable | None = None, first_ds: float | None = None,
-        on_hit: Callable | None = None) -> Run:
+        on_hit: Callable | None = None, bounds: tuple = (None, None)) -> Run:
     """Follow ``curve`` from ``start`` (whose tangent sets the direction) until ``stop``.
 
     ``stop`` is a value of ``u[curve.param_index]``; the branch also ends when it leaves
-    ``window`` (a parameter interval), when ``max_steps`` is reached, when the state exceeds
-    ``x_bound``, or when the corrector fails at ``ds_min``. ``on_point(index, point)`` is called
-    for every stored point (progress, files written as the branch grows), ``on_hit(index, hit)``
-    for every special point.
+    ``window`` (a parameter interval; ``bounds`` = (lo, hi) say which of its edges are the
+    parameter's domain, each None or the text of the bound), when ``max_steps`` is reached, when
+    the state exceeds ``x_bound`` or becomes non-finite, when the corrector fails at ``ds_min``,
+    or when an interrupt is requested (:mod:`contin.interrupt`). The status says which
+    (:data:`STATUSES`). ``on_point(index, point)`` is called for every stored point (progress,
+    files written as the branch grows), ``on_hit(index, hit)`` for every special point.
     """
+    from .interrupt import stop_requested
+
     t_start = time.perf_counter()
     k = curve.param_index
     start.info = curve.describe(start)
@@ -321,12 +333,17 @@ def run(curve, start: Point, correct: Corrector, settings: Settings, stop: float
     ignore = set(ignore_at_start)
     ds = first_ds or settings.ds
     rejected = 0
-    status, message = "completed", "reached the maximum number of steps"
+    status = "max_steps"
+    message = (f"reached the maximum number of steps (max_steps={settings.max_steps}); raise "
+               "max_steps (--max-steps) to go on")
     if on_point:
         on_point(0, start)
     cur = start
     try:
         while len(points) < settings.max_steps:
+            if stop_requested():
+                status, message = "interrupted", "interrupted by a signal"
+                break
             # --- one accepted step -----------------------------------------------------------
             # do not predict far beyond the window's edge (a parameter outside it may be
             # inadmissible, e.g. a speed <= 0): aim a hair past the edge instead
@@ -348,7 +365,7 @@ def run(curve, start: Point, correct: Corrector, settings: Settings, stop: float
                 rejected += 1
                 ds *= settings.shrink
                 if ds < settings.ds_min:
-                    status = "failed"
+                    status = "newton_failed"
                     lres = correct.last_linear_residual
                     message = (
                         f"Newton's method failed at the minimum step ds_min={settings.ds_min:.3g} "
@@ -358,7 +375,7 @@ def run(curve, start: Point, correct: Corrector, settings: Settings, stop: float
                         "(max_newton_iter)"
                     )
                     break
-            if status == "failed":
+            if status == "newton_failed":
                 break
             new.info = curve.describe(new)
             if hasattr(curve, "accept"):
@@ -394,6 +411,7 @@ def run(curve, start: Point, correct: Corrector, settings: Settings, stop: float
                 pt = new
                 found = [f for f in found if f[0] <= float((pt.u - cur.u) @ cur.t)]
                 finished = True
+                status = "completed"
                 message = f"reached the stop value {curve.param_name}={_shown(curve, stop):.10g}"
             elif not (window[0] <= new.u[k] <= window[1]):
                 # end exactly on the window's edge; special points beyond it are dropped
@@ -403,9 +421,7 @@ def run(curve, start: Point, correct: Corrector, settings: Settings, stop: float
                     new, _ = _locate(correct, cur, new, step, edge_test, curve.describe, settings)
                 found = [f for f in found if f[0] <= float((new.u - cur.u) @ cur.t)]
                 finished = True
-                message = (f"the branch left the parameter window [{_shown(curve, window[0]):.6g}, "
-                           f"{_shown(curve, window[1]):.6g}] at "
-                           f"{curve.param_name}={_shown(curve, new.u[k]):.10g}")
+                status, message = _window_end(curve, window, bounds, edge, new.u[k])
             for _, hit in sorted(found, key=lambda f: f[0]):
                 points.append(hit.point)
                 hits.append((len(points) - 1, hit))
@@ -421,19 +437,21 @@ def run(curve, start: Point, correct: Corrector, settings: Settings, stop: float
                 break
             xmax = float(np.max(np.abs(new.u[: curve.n_state]))) if curve.n_state else 0.0
             if not math.isfinite(xmax) or xmax > settings.x_bound:
-                status = "failed"
-                message = (f"the branch left the state range |x| <= {settings.x_bound:.3g} at "
-                           f"{curve.param_name}={_shown(curve, new.u[k]):.10g}; raise x_bound if "
-                           "this is expected")
+                status = "diverged"
+                message = ((f"the state became non-finite at " if not math.isfinite(xmax) else
+                            f"the branch left the state range |x| <= {settings.x_bound:.3g} "
+                            "(it grows without bound) at ")
+                           + f"{curve.param_name}={_shown(curve, new.u[k]):.10g}"
+                           + ("" if not math.isfinite(xmax) else
+                              "; raise x_bound if this is expected"))
                 break
             end = curve.check(new) if hasattr(curve, "check") else None
             if end is not None:
                 status, message = end
                 break
             if not (window[0] <= new.u[k] <= window[1]):
-                message = (f"the branch left the parameter window [{_shown(curve, window[0]):.6g}, "
-                           f"{_shown(curve, window[1]):.6g}] at "
-                           f"{curve.param_name}={_shown(curve, new.u[k]):.10g}")
+                edge = window[0] if new.u[k] < window[0] else window[1]
+                status, message = _window_end(curve, window, bounds, edge, new.u[k])
                 break
     except KeyboardInterrupt:
         status, message = "interrupted", "interrupted by the user"
@@ -441,6 +459,17 @@ def run(curve, start: Point, correct: Corrector, settings: Settings, stop: float
     stats = {"corrector_calls": correct.calls, "rejected_steps": rejected,
              "points": len(points), "seconds": seconds}
     return Run(points, hits, status, message, seconds, stats)
+
+
+def _window_end(curve, window, bounds, edge, value) -> tuple[str, str]:
+    """The status and message of a branch that ended on an edge of its parameter window: the
+    parameter's domain (``"bound"``) or the window asked for (``"left_window"``)."""
+    side = 0 if edge == window[0] else 1
+    where = f"{curve.param_name}={_shown(curve, value):.10g}"
+    if bounds[side]:
+        return "bound", f"reached the edge of the domain of {bounds[side]} at {where}"
+    return "left_window", (f"the branch left the parameter window [{_shown(curve, window[0]):.6g}, "
+                           f"{_shown(curve, window[1]):.6g}] at {where}")
 
 
 def branch_switch(Bu: Callable, args, correct: "Corrector", u_bp, t_old, label: str) -> Point:

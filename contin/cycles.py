@@ -15,9 +15,10 @@ Test functions (``μ``: the multipliers, the trivial one — closest to 1 — se
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
-import time
+import os
 import warnings
 from dataclasses import dataclass
 
@@ -28,11 +29,12 @@ import numpy as np
 from . import continuation as cont
 from . import floquet
 from ._x64 import require_x64
-from .branch import Branch, SpecialPoint
+from .branch import Branch, SpecialPoint, joined, resumable, resumed_settings
 from .continuation import Point, Settings, TestFunction
 from .equilibria import _pair_crossed
 from .errors import InputError, NumericalError
 from .integrate import METHODS, flow, trajectory
+from .io import RunOutput
 from .nonsmooth import orbit_summary
 from .normal_forms import bilinear
 from .problem import Problem, load_problem
@@ -244,13 +246,13 @@ class CycleCurve:
         biggest = float(np.max(np.abs(pt.info["multipliers"])))
         scale = max(1.0, float(np.max(np.abs(pt.u[: self.n]))))
         if ptp < 1e-9 * scale:
-            return ("failed", f"the orbit collapsed onto an equilibrium at "
+            return ("newton_failed", f"the orbit collapsed onto an equilibrium at "
                     f"{self.param_name}={pt.u[-1]:.10g} (peak-to-peak {ptp:.2e}): the "
                     "continuation has reached the Hopf point or lost the cycle; start closer to "
                     "the Hopf point or with a smaller step")
         out = self.problem.outside_bounds(pt.info["extent"][0], pt.info["extent"][1], 0.01)
         if out:
-            return ("failed", f"the orbit at {self.param_name}={pt.u[-1]:.10g} leaves the range "
+            return ("bound", f"the orbit at {self.param_name}={pt.u[-1]:.10g} leaves the range "
                     f"where the model is defined: {out}; the branch stops here rather than "
                     "extrapolate (extend the model's range, e.g. a wider contact table)")
         if pt.info["trivial_error"] > 1e-2:
@@ -259,7 +261,7 @@ class CycleCurve:
                         f"{self.param_name}={pt.u[-1]:.10g} (largest multiplier {biggest:.3g}, "
                         f"period {T:.6g}): the branch is probably approaching a homoclinic "
                         "orbit; more shooting segments extend it")
-            return ("failed", f"the trivial Floquet multiplier is {pt.info['trivial_error']:.2e}"
+            return ("newton_failed", f"the trivial Floquet multiplier is {pt.info['trivial_error']:.2e}"
                     " away from 1: the integration is too coarse (raise Shooting.steps or "
                     "segments)")
         return None
@@ -430,8 +432,9 @@ def _hopf_start(problem: Problem, sp: SpecialPoint, param: str, sh: Shooting):
 
 def cycles(start: SpecialPoint, stop: float, settings=None, *, param: str | None = None,
            shooting: Shooting | None = None, problem=None, store_orbits: int = 0,
-           on_point=None, checkpoint: str | None = None,
-           checkpoint_seconds: float = 5.0, window: tuple | None = None) -> Branch:
+           on_point=None, output: str | None = None,
+           checkpoint_seconds: float = 2.0, window: tuple | None = None,
+           resume: "Branch | str | None" = None) -> Branch:
     """Continue periodic orbits from a Hopf point (``H``) of an equilibrium branch, or switch
     branches at a period doubling (``PD``: onto the doubled orbit) or a branch point of cycles
     (``BPC``) of a cycle branch.
@@ -447,11 +450,22 @@ def cycles(start: SpecialPoint, stop: float, settings=None, *, param: str | None
         spaced, special points included) in ``branch.orbits``.
     window : ``(lo, hi)``: the branch also ends where the parameter leaves this interval
         (default: the start-stop interval widened by its length on both sides).
+    output : the branch file ``NAME.h5`` (``NAME.partial.h5`` while running or interrupted;
+        see :func:`contin.equilibria`).
+    resume : a cycle branch (or its file) whose run was interrupted, failed or hit max_steps:
+        continue from its last orbit with its shooting layout, settings and window (``start``
+        may then be None).
 
     Returns a :class:`Branch` of kind ``"cycles"`` with ``period``, ``multipliers``,
     ``amplitude`` (max ``|x_i|`` over the orbit, per state), ``trivial_error`` per point.
     """
     require_x64()
+    if resume is not None:
+        return _resume_cycles(resume, stop, settings, problem=problem, store_orbits=store_orbits,
+                              on_point=on_point, output=output,
+                              checkpoint_seconds=checkpoint_seconds)
+    if store_orbits < 0:
+        raise InputError(f"store_orbits must be >= 0, got {store_orbits}")
     if not isinstance(start, SpecialPoint):
         raise InputError("cycles: start must be a special point (H of an equilibrium branch, "
                          "PD or BPC of a cycle branch)")
@@ -463,7 +477,7 @@ def cycles(start: SpecialPoint, stop: float, settings=None, *, param: str | None
         raise InputError(f"{start.label} is not on an equilibrium branch")
     if start.type in ("PD", "BPC") and start.branch_kind != "cycles":
         raise InputError(f"{start.label} is not on a cycle branch")
-    problem = load_problem(problem) if problem is not None else start.problem
+    problem = load_problem(problem) if problem is not None else start.resolved_problem()
     if problem is None:
         raise InputError(f"{start.label}: the problem it belongs to is unknown; pass problem=")
     param = param or start.param
@@ -474,11 +488,20 @@ def cycles(start: SpecialPoint, stop: float, settings=None, *, param: str | None
     stop = float(stop)
     if not math.isfinite(stop):
         raise InputError(f"stop value must be finite, got {stop}")
+    problem.check_value(param, stop, "the stop value")
     p0 = problem.params[param]
     if stop == p0:
         raise InputError(f"the stop value {param}={stop:g} equals the start value")
     span = abs(stop - p0)
     n, m = problem.n, sh.segments
+    with (RunOutput(output, checkpoint_seconds) if output else contextlib.nullcontext()) as out:
+        return _from_start(start, problem, param, stop, settings, sh, span, p0, n, m, window,
+                           store_orbits, on_point, out)
+
+
+def _from_start(start, problem, param, stop, settings, sh, span, p0, n, m, window, store_orbits,
+                on_point, out):
+    """The first orbit of a cycle branch from its special point, then the run."""
     pvec = problem.param_vector()
     ignore: tuple = ()
     start_info: dict = {}
@@ -565,36 +588,113 @@ def cycles(start: SpecialPoint, stop: float, settings=None, *, param: str | None
     if window is None:
         window = (min(p0, stop) - settings.span_factor * span,
                   max(p0, stop) + settings.span_factor * span)
-    window = problem.clip_window(param, window)
     meta = dict(problem=problem, param=param, settings=settings, sh=sh, start_info=start_info)
+    branch = _follow(curve, first, correct, stop, window, ignore, reason, meta, store_orbits,
+                     on_point, out)
+    if start.type == "H":
+        _hopf_type_from_branch(branch, p0, start_info.get("transversality", 0.0), start)
+    if out is not None:
+        branch.file = out.finish(branch.save, branch.status == "interrupted")
+    return branch
+
+
+def _follow(curve, first, correct, stop, window, ignore, reason, meta, store_orbits, on_point,
+            out, old: Branch | None = None) -> Branch:
+    """Run the engine from ``first``: checkpoints to ``out``'s partial file, the branch built
+    (joined to ``old`` when resuming), the window recorded for a resume."""
+    problem, param, settings = meta["problem"], meta["param"], meta["settings"]
+    window, bounds = problem.param_window(param, tuple(window))
+    shift = len(old) - 1 if old is not None else 0
     store, found = [], []
-    last_save = [time.monotonic()]
+
+    def whole(b: Branch) -> Branch:
+        b.settings["window"] = list(window)
+        return joined(old, b) if old is not None else b
 
     def on_pt(i, pt):
         store.append(pt)
         if on_point:
-            on_point(i, pt)
-        if checkpoint and time.monotonic() - last_save[0] > checkpoint_seconds:
-            _build(store, found, "interrupted", "partial branch (still running)", reason, {},
-                   curve, 0, **meta).save(checkpoint)
-            last_save[0] = time.monotonic()
+            on_point(i + shift, pt)
+        if out is not None and out.due():
+            out.checkpoint(whole(_build(store, found, "interrupted",
+                                        "partial branch (still running)", reason, {}, curve, 0,
+                                        **meta)).save)
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
         result = cont.run(curve, first, correct, settings, stop, window, ignore_at_start=ignore,
-                          on_point=on_pt, on_hit=lambda i, h: found.append((i, h)))
-    branch = _build(result.points, result.hits, result.status, result.message, reason,
-                    result.stats, curve, store_orbits, **meta)
-    if start.type == "H":
-        _hopf_type_from_branch(branch, p0, start_info.get("transversality", 0.0), start)
+                          on_point=on_pt, on_hit=lambda i, h: found.append((i, h)),
+                          first_ds=float(old.step_size[-1]) if old is not None else None,
+                          bounds=bounds)
+    branch = whole(_build(result.points, result.hits, result.status, result.message, reason,
+                          result.stats, curve, store_orbits, **meta))
     worst = float(np.max(branch.trivial_error))
     if worst > 1e-5:
         warnings.warn(f"the trivial Floquet multiplier is up to {worst:.2e} away from 1 on this "
                       "branch: the multipliers are inaccurate; raise Shooting.steps",
-                      RuntimeWarning, stacklevel=2)
-    if checkpoint:
-        branch.save(checkpoint)
+                      RuntimeWarning, stacklevel=3)
     return branch
+
+
+def _resume_cycles(resume, stop, settings, *, problem, store_orbits, on_point, output,
+                   checkpoint_seconds) -> Branch:
+    """Continue an interrupted or unfinished cycle branch from its last orbit."""
+    if isinstance(resume, Branch):
+        old = resume
+        problem = load_problem(problem) if problem is not None else old.problem
+    else:
+        from .branch import load
+        from .io import partial_path
+
+        path = os.fspath(resume)
+        if not path.endswith(".partial.h5") and os.path.exists(partial_path(path)):
+            path = partial_path(path)
+        old = load(path, problem=problem) if os.path.exists(path) else None
+        if old is None:
+            raise InputError(f"nothing to resume: neither {partial_path(path)} nor {path} exists")
+        problem = old.problem
+    old = resumable(old, "cycles", problem.name, old.param)
+    param = old.param
+    problem = problem.with_params(**{k: v for k, v in old.params.items()
+                                     if k in problem.params and k != param})
+    problem = problem.with_params(**{param: float(old.values[-1])})
+    stop = float(stop)
+    if not math.isfinite(stop):
+        raise InputError(f"stop value must be finite, got {stop}")
+    problem.check_value(param, stop, "the stop value")
+    settings = resumed_settings(old, settings)
+    names = {f.name for f in dataclasses.fields(Shooting)}
+    sh = Shooting(**{k[len("shooting_"):]: v for k, v in old.settings.items()
+                     if k.startswith("shooting_") and k[len("shooting_"):] in names})
+    window = tuple(old.settings.get("window") or (min(old.values.min(), stop),
+                                                  max(old.values.max(), stop)))
+    window = (min(window[0], stop), max(window[1], stop))
+    ep = old.special_points[0]
+    reason = ep.data.get("reason", "resumed")
+    start_info = {k: v for k, v in ep.data.items()
+                  if k in ("omega", "transversality", "epsilon", "parameter_shift")}
+    with (RunOutput(output, checkpoint_seconds, resuming=True) if output
+          else contextlib.nullcontext()) as out:
+        curve = CycleCurve(problem, param, problem.param_vector(), sh,
+                           np.asarray(old.x[-1], float), float(old.period[0]))
+        correct = cont.Corrector(curve.fns["correct"], curve, settings)
+        first = correct(np.asarray(old.u[-1], float), np.asarray(old.tangent[-1], float), 0.0)
+        if first is None:
+            raise NumericalError("cannot resume: Newton's method does not converge on the last "
+                                 "orbit of the saved branch")
+        first.info = curve.describe(first)
+        curve.accept(first)
+        if (stop - float(old.values[-1])) * first.t[-1] < 0 and abs(first.t[-1]) > 1e-12:
+            warnings.warn(f"the saved branch was heading away from the stop value {stop:g}",
+                          RuntimeWarning, stacklevel=2)
+        meta = dict(problem=problem, param=param, settings=settings, sh=sh,
+                    start_info=start_info)
+        branch = _follow(curve, first, correct, stop, window, (), reason, meta, store_orbits,
+                         on_point, out, old=old)
+        branch.special_points[0].data.update(ep.data)
+        if out is not None:
+            branch.file = out.finish(branch.save, branch.status == "interrupted")
+        return branch
 
 
 def _hopf_type_from_branch(branch: Branch, p_h: float, alpha: float, start: SpecialPoint):
@@ -644,6 +744,7 @@ def _build(points, hits, status, message, reason, stats, curve: CycleCurve, stor
     arrays = {
         "values": U[:, -1],
         "x": U[:, :n],
+        "u": U,  # the whole continuation vector (all segments, T, parameter): for resuming
         "period": U[:, m * n],
         "stable": np.array([pt.info["stable"] for pt in points], dtype=bool),
         "n_unstable": np.array([pt.info["n_unstable"] for pt in points], dtype=np.int64),
@@ -692,6 +793,6 @@ def _build(points, hits, status, message, reason, stats, curve: CycleCurve, stor
     settings_d.update({f"shooting_{k}": v for k, v in dataclasses.asdict(sh).items()})
     settings_d["linear"] = curve.linear
     return Branch("cycles", param, arrays, sps, problem=problem, problem_name=problem.name,
-                  problem_source=problem.source, params=base, state_names=problem.state_names,
+                  params=base, state_names=problem.state_names,
                   varying=[param], settings=settings_d, status=status, message=message,
                   stats=stats)

@@ -13,8 +13,8 @@ Test functions (evaluated on the converged point, its unit tangent ``t`` and ``J
 
 from __future__ import annotations
 
+import contextlib
 import math
-import time
 
 import jax
 import jax.numpy as jnp
@@ -22,9 +22,10 @@ import numpy as np
 
 from . import continuation as cont
 from ._x64 import require_x64
-from .branch import Branch, SpecialPoint
+from .branch import Branch, SpecialPoint, joined, resumable, resumed_settings
 from .continuation import Point, Settings, TestFunction
 from .errors import InputError, NumericalError
+from .io import RunOutput
 from .normal_forms import bilinear, fold_coefficient, hopf_coefficients, trilinear
 from .problem import Problem, load_problem
 
@@ -206,7 +207,7 @@ def _settings(settings) -> Settings:
 
 def equilibria(problem, param: str, stop: float, start=None, settings=None, *,
                params: dict | None = None, x0=None, on_point=None,
-               checkpoint: str | None = None, checkpoint_seconds: float = 5.0,
+               output: str | None = None, checkpoint_seconds: float = 2.0,
                resume: "Branch | str | None" = None,
                eigenvalues: "int | str" = "auto") -> Branch:
     """Continue equilibria of ``problem`` in ``param`` up to ``stop``.
@@ -222,17 +223,20 @@ def equilibria(problem, param: str, stop: float, start=None, settings=None, *,
     settings : :class:`Settings` (or a dict of its fields).
     params : parameter overrides (checked by name, must be finite).
     on_point : ``callback(index, point)`` for each stored point (progress displays).
-    checkpoint : a file the branch is written to as it grows (every ``checkpoint_seconds``).
-    resume : a partial branch (or its file) whose run was interrupted or failed: continue from its
-        last point, with its tangent and step size, and return the whole branch.
+    output : the branch file ``NAME.h5``, written when the run ends; while it runs (every
+        ``checkpoint_seconds``) and when it is interrupted the branch is in ``NAME.partial.h5``
+        (contin.io: atomic writes, a lock, never a partial file over a complete one).
+    resume : a branch (or its file; ``NAME.h5`` finds ``NAME.partial.h5``) whose run was
+        interrupted, failed or hit max_steps: continue from its last point, with its tangent,
+        step size and settings (those given in ``settings`` win), and return the whole branch.
     eigenvalues : ``"all"``, a number ``k`` (the ``k`` rightmost eigenvalues by Arnoldi, for large
         systems: stability and the Hopf/fold test functions then use those, so ``k`` must exceed
         the number of unstable eigenvalues by at least 2 to see the next crossing), or ``"auto"``
         (all up to 400 states, else 12).
 
-    Returns a :class:`Branch` of kind ``"equilibria"``. Its ``status`` is ``"failed"`` (with a
-    ``message``) when the corrector failed or the branch left its range; what was computed up to
-    there is kept.
+    Returns a :class:`Branch` of kind ``"equilibria"``. Its ``status`` says why it ended
+    (``completed``, ``bound``, ``left_window``, ``max_steps``, ``newton_failed``, ``diverged``,
+    ``interrupted``; contract 5), with a ``message``; what was computed up to there is kept.
 
     >>> eq = equilibria("lorenz", "r", stop=30.0)        # doctest: +SKIP
     >>> eq.special("H", 1).data["l1"]                      # doctest: +SKIP
@@ -240,11 +244,13 @@ def equilibria(problem, param: str, stop: float, start=None, settings=None, *,
     require_x64()
     problem = load_problem(problem)
     problem.check_param(param)
-    settings = _settings(settings)
     switching = False
-    old = _resumable(resume, problem, param) if resume is not None else None
+    old = (resumable(resume, "equilibria", problem.name, param, problem=problem)
+           if resume is not None else None)
+    settings = resumed_settings(old, settings) if old is not None else _settings(settings)
     if old is not None:
-        problem = problem.with_params(**{k: v for k, v in old.params.items() if k != param})
+        problem = problem.with_params(**{k: v for k, v in old.params.items()
+                                         if k != param and k in problem.params})
         problem = problem.with_params(**{param: float(old.values[-1])})
         start = None
         x0 = old.x[-1]
@@ -271,6 +277,11 @@ def equilibria(problem, param: str, stop: float, start=None, settings=None, *,
     stop = float(stop)
     if not math.isfinite(stop):
         raise InputError(f"stop value must be finite, got {stop}")
+    problem.check_value(param, stop, "the stop value")
+    bad = problem.outside_bounds(x_start, x_start)
+    if bad:
+        raise InputError(f"the start state is outside the range where {problem.name} is "
+                         f"defined: {bad}")
     p0 = problem.params[param]
     if stop == p0:
         raise InputError(f"the stop value {param}={stop:g} equals the start value; give another")
@@ -291,103 +302,76 @@ def equilibria(problem, param: str, stop: float, start=None, settings=None, *,
     else:
         raise InputError(f"eigenvalues must be 'auto', 'all' or a positive integer, not "
                          f"{eigenvalues!r}")
-    curve = EquilibriumCurve(problem, param, problem.param_vector(), n_eig)
-    correct = cont.Corrector(curve.fns["correct"], curve, settings)
-    u0 = np.concatenate([x_start, [p0]])
-    e_p = np.zeros(problem.n + 1)
-    e_p[-1] = 1.0
+    with (RunOutput(output, checkpoint_seconds, resuming=old is not None) if output
+          else contextlib.nullcontext()) as out:
+        curve = EquilibriumCurve(problem, param, problem.param_vector(), n_eig)
+        correct = cont.Corrector(curve.fns["correct"], curve, settings)
+        u0 = np.concatenate([x_start, [p0]])
+        e_p = np.zeros(problem.n + 1)
+        e_p[-1] = 1.0
 
-    if old is not None:
-        first = correct(u0, old.tangent[-1], 0.0)
-        if first is None:
-            raise NumericalError("cannot resume: Newton's method does not converge at the last "
-                                 "point of the saved branch")
-        ignore = ()
-        start_reason = old.special_points[0].data.get("reason", "start")
-        direction = 1 if (stop - p0) * first.t[-1] >= 0 else -1
-    elif switching:
-        first = cont.branch_switch(curve.fns["Bu"], curve.args, correct, u0, start.tangent,
-                                   start.label)
-        if abs(first.t[-1]) > 1e-6:
-            first.t = first.t * np.sign(first.t[-1]) * direction
+        if old is not None:
+            first = correct(u0, old.tangent[-1], 0.0)
+            if first is None:
+                raise NumericalError("cannot resume: Newton's method does not converge at the last "
+                                     "point of the saved branch")
+            ignore = ()
+            start_reason = old.special_points[0].data.get("reason", "start")
+            direction = 1 if (stop - p0) * first.t[-1] >= 0 else -1
+        elif switching:
+            first = cont.branch_switch(curve.fns["Bu"], curve.args, correct, u0, start.tangent,
+                                       start.label)
+            if abs(first.t[-1]) > 1e-6:
+                first.t = first.t * np.sign(first.t[-1]) * direction
+            else:
+                # a vertical (pitchfork) branch: the largest state component of the tangent is
+                # positive for direction +1 (the default), negative for direction -1
+                big = first.t[np.argmax(np.abs(first.t[:-1]))]
+                first.t = first.t * np.sign(big) * (settings.direction or 1)
+            ignore = ("BP", "LP")  # a pitchfork branch is vertical at the BP: t_p = 0 there
+            start_reason = f"branch switch at {start.label}"
         else:
-            # a vertical (pitchfork) branch: the largest state component of the tangent is
-            # positive for direction +1 (the default), negative for direction -1
-            big = first.t[np.argmax(np.abs(first.t[:-1]))]
-            first.t = first.t * np.sign(big) * (settings.direction or 1)
-        ignore = ("BP", "LP")  # a pitchfork branch is vertical at the BP: t_p = 0 there
-        start_reason = f"branch switch at {start.label}"
-    else:
-        first = correct(u0, e_p, 0.0)
-        if first is None:
-            res = float(np.max(np.abs(problem(x_start))))
-            raise NumericalError(
-                f"the start point is not an equilibrium: |f(x0)|_inf = {res:.3e} at "
-                f"{param}={p0:g}, and Newton's method did not converge from it in "
-                f"{settings.max_newton_iter} iterations; give a better x0 (or --x0), or start "
-                f"from a special point of a saved branch")
-        first.t = first.t * direction
-        ignore = (start.type,) if isinstance(start, SpecialPoint) else ()
-        start_reason = f"restart at {start.label}" if isinstance(start, SpecialPoint) else "start"
+            first = correct(u0, e_p, 0.0)
+            if first is None:
+                res = float(np.max(np.abs(problem(x_start))))
+                raise NumericalError(
+                    f"the start point is not an equilibrium: |f(x0)|_inf = {res:.3e} at "
+                    f"{param}={p0:g}, and Newton's method did not converge from it in "
+                    f"{settings.max_newton_iter} iterations; give a better x0 (or --x0), or start "
+                    f"from a special point of a saved branch")
+            first.t = first.t * direction
+            ignore = (start.type,) if isinstance(start, SpecialPoint) else ()
+            start_reason = f"restart at {start.label}" if isinstance(start, SpecialPoint) else "start"
 
-    window = (min(p0, stop) - settings.span_factor * span, max(p0, stop) + settings.span_factor * span)
-    window = problem.clip_window(param, window)
-    meta = dict(problem=problem, param=param, settings=settings)
-    last_save = [time.monotonic()]
-    prior_points, prior_hits = _previous(old) if old is not None else ([], [])
-    shift = len(prior_points)
-    store, found = list(prior_points), list(prior_hits)
+        window = (min(p0, stop) - settings.span_factor * span, max(p0, stop) + settings.span_factor * span)
+        if old is not None:
+            window = (min(window[0], float(old.values.min())), max(window[1], float(old.values.max())))
+        window, bounds = problem.param_window(param, window)
+        meta = dict(problem=problem, param=param, settings=settings)
+        shift = len(old) - 1 if old is not None else 0
+        store, found = [], []
 
-    def on_pt(i, pt):
-        store.append(pt)
-        if on_point:
-            on_point(i + shift, pt)
-        if checkpoint and time.monotonic() - last_save[0] > checkpoint_seconds:
-            _build(store, found, "interrupted", "partial branch (still running)", start_reason,
-                   {}, **meta).save(checkpoint)
-            last_save[0] = time.monotonic()
+        def whole(b: Branch) -> Branch:
+            return joined(old, b) if old is not None else b
 
-    if old is not None:
-        window = (min(window[0], float(old.values.min())), max(window[1], float(old.values.max())))
-    result = cont.run(curve, first, correct, settings, stop, window, ignore_at_start=ignore,
-                      on_point=on_pt, on_hit=lambda i, h: found.append((i + shift, h)),
-                      first_ds=float(old.step_size[-1]) if old is not None else None)
-    points = prior_points + result.points
-    hits = prior_hits + [(i + shift, h) for i, h in result.hits]
-    branch = _build(points, hits, result.status, result.message, start_reason,
-                    result.stats, **meta)
-    if checkpoint:
-        branch.save(checkpoint)
-    return branch
+        def on_pt(i, pt):
+            store.append(pt)
+            if on_point:
+                on_point(i + shift, pt)
+            if out is not None and out.due():
+                out.checkpoint(whole(_build(store, found, "interrupted",
+                                            "partial branch (still running)", start_reason, {},
+                                            **meta)).save)
 
-
-def _resumable(resume, problem: Problem, param: str) -> Branch:
-    from .branch import load
-
-    old = load(resume) if isinstance(resume, str) or hasattr(resume, "__fspath__") else resume
-    if old.kind != "equilibria" or old.param != param or old.problem_name != problem.name:
-        raise InputError(
-            f"cannot resume: the file holds a {old.kind} branch of {old.problem_name!r} in "
-            f"{old.param!r}, not equilibria of {problem.name!r} in {param!r}")
-    if old.status == "completed" and old.special_points[-1].type == "EP":
-        if "stop value" in old.message:
-            raise InputError(f"nothing to resume: the branch already {old.message}")
-    return old
-
-
-def _previous(old: Branch):
-    """The stored points and special points of a partial branch, minus its last point (which the
-    resumed run starts from) and its final EP."""
-    points = []
-    for i in range(len(old) - 1):
-        u = np.append(old.x[i], old.values[i])
-        info = {"eigenvalues": old.eigenvalues[i], "n_unstable": int(old.n_unstable[i]),
-                "stable": bool(old.stable[i])}
-        points.append(Point(u, old.tangent[i], None, int(old.newton_iterations[i]),
-                            float(old.residual_norm[i]), float(old.step_size[i]), info))
-    hits = [(sp.index, cont.Hit(sp.type, points[sp.index], sp.data, sp.converged))
-            for sp in old.special_points if sp.type != "EP" and sp.index < len(points)]
-    return points, hits
+        result = cont.run(curve, first, correct, settings, stop, window, ignore_at_start=ignore,
+                          on_point=on_pt, on_hit=lambda i, h: found.append((i, h)),
+                          first_ds=float(old.step_size[-1]) if old is not None else None,
+                          bounds=bounds)
+        branch = whole(_build(result.points, result.hits, result.status, result.message,
+                              start_reason, result.stats, **meta))
+        if out is not None:
+            branch.file = out.finish(branch.save, branch.status == "interrupted")
+        return branch
 
 
 def _build(points, hits, status, message, start_reason, stats, *, problem, param, settings):
@@ -429,6 +413,6 @@ def _build(points, hits, status, message, start_reason, stats, *, problem, param
         counter[sp.type] = counter.get(sp.type, 0) + 1
         sp.label = f"{sp.type}{counter[sp.type]}"
     return Branch("equilibria", param, arrays, sps, problem=problem, problem_name=problem.name,
-                  problem_source=problem.source, params=base, state_names=problem.state_names,
+                  params=base, state_names=problem.state_names,
                   varying=[param], settings=settings.__dict__, status=status, message=message,
                   stats=stats)

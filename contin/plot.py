@@ -338,8 +338,7 @@ def plot_phase(branch, xstate: str, ystate: str, at=None, path: str | None = Non
 
     if branch.kind != "cycles":
         raise InputError(f"phase portraits need a cycle branch, not {branch.kind!r}")
-    problem = problem or branch.problem or load_problem(branch.problem_source or
-                                                        branch.problem_name)
+    problem = load_problem(problem) if problem is not None else branch.problem
     i, j = _state_index(branch, xstate), _state_index(branch, ystate)
     if at is None:
         idx = [sp.index for sp in branch.special_points]

@@ -119,6 +119,8 @@ class Problem:
             self.check_value(k, v)
         self.description = description
         self.source: str | None = None  # how it was loaded (file, module:attr, built-in name)
+        # what a file records of it (never code): see `identity` and docs/reliability.md
+        self.identity: dict = {"kind": "python", "name": self.name}
         # Compiled functions are shared by every copy made with `with_params`.
         self._cache: dict = {}
         self._check_shape()
@@ -137,23 +139,40 @@ class Problem:
             )
         return name
 
-    def check_value(self, name: str, value: float) -> float:
-        """``value`` if it is admissible for parameter ``name`` (``param_bounds``), else an error."""
+    def describe_bounds(self, name: str) -> str:
+        """The domain of parameter ``name`` in words: ``"> 0"``, ``"in (0, 1)"``, or ``"any"``."""
+        if name not in self.param_bounds:
+            return "any value"
+        lo, hi, _ = self.param_bounds[name]
+        return (f"> {lo:g}" if math.isinf(hi) else f"< {hi:g}" if math.isinf(lo)
+                else f"in ({lo:g}, {hi:g})")
+
+    def check_value(self, name: str, value: float, what: str = "") -> float:
+        """``value`` if it is admissible for parameter ``name`` (``param_bounds``), else an error
+        naming the parameter and its domain (``what``: e.g. ``"the stop value"``)."""
         if name in self.param_bounds:
-            lo, hi, what = self.param_bounds[name]
+            lo, hi, meaning = self.param_bounds[name]
             if not (lo < value < hi):
-                rng = (f"> {lo:g}" if math.isinf(hi) else f"< {hi:g}" if math.isinf(lo)
-                       else f"in ({lo:g}, {hi:g})")
-                raise InputError(f"parameter {name!r} ({what}) must be {rng}, got {value:g}")
+                raise InputError(f"{what + ' of ' if what else ''}parameter {name!r} ({meaning}) "
+                                 f"must be {self.describe_bounds(name)}, got {value:g}: "
+                                 f"{self.name} is defined only there")
         return value
 
     def clip_window(self, name: str, window: tuple) -> tuple:
         """A continuation window for ``name`` intersected with its admissible interval."""
+        return self.param_window(name, window)[0]
+
+    def param_window(self, name: str, window: tuple) -> tuple[tuple, tuple]:
+        """``(window, bounds)``: the window intersected with the domain of ``name``, and per edge
+        the text of the bound that cut it (None where the window's own edge stays)."""
         if name not in self.param_bounds:
-            return window
-        lo, hi, _ = self.param_bounds[name]
+            return tuple(window), (None, None)
+        lo, hi, what = self.param_bounds[name]
         eps = 1e-9 * max(1.0, abs(lo) if math.isfinite(lo) else 1.0)
-        return (max(window[0], lo + eps), min(window[1], hi - eps))
+        eps_hi = 1e-9 * max(1.0, abs(hi) if math.isfinite(hi) else 1.0)
+        new = (max(window[0], lo + eps), min(window[1], hi - eps_hi))
+        text = f"{name} ({what}: {self.describe_bounds(name)})"
+        return new, (text if new[0] != window[0] else None, text if new[1] != window[1] else None)
 
     def with_params(self, **overrides) -> "Problem":
         """A copy with some parameter defaults replaced (names checked, values finite)."""
@@ -266,27 +285,9 @@ class Problem:
 
 
 def _problems_package():
-    """``contin.problems``: the top-level ``problems/`` folder, installed under that name.
-
-    Run from a source checkout (``contin/`` imported from the working tree) the installed
-    mapping is not in effect, so the folder beside ``contin/`` is registered under that name.
-    """
-    import sys
-
-    try:
-        return importlib.import_module("contin.problems")
-    except ImportError:
-        folder = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
-                              "problems")
-        init = os.path.join(folder, "__init__.py")
-        if not os.path.exists(init):
-            raise
-        spec = importlib.util.spec_from_file_location(
-            "contin.problems", init, submodule_search_locations=[folder])
-        module = importlib.util.module_from_spec(spec)
-        sys.modules["contin.problems"] = module
-        spec.loader.exec_module(module)
-        return module
+    """``contin.problems``: the top-level ``problems/`` folder, installed under that name (a
+    source checkout registers it on ``import contin``: see ``contin/_problems_path.py``)."""
+    return importlib.import_module("contin.problems")
 
 
 def builtin_problems() -> list[str]:
@@ -309,8 +310,37 @@ def _from_module(module, attr: str, spec: str) -> Problem:
     return obj
 
 
+def source_sha256(path: str) -> str | None:
+    """The SHA-256 of a problem's defining file (not of what it imports), or None."""
+    import hashlib
+
+    try:
+        with open(path, "rb") as f:
+            return hashlib.sha256(f.read()).hexdigest()
+    except (OSError, TypeError):
+        return None
+
+
+def load_builtin(name: str) -> Problem:
+    """A built-in problem by name, from ``problems/`` only (a name, never a path)."""
+    names = builtin_problems()
+    if name not in names:
+        raise InputError(
+            f"unknown problem {name!r}: give a file path, module:attr, or one of the built-in "
+            f"problems: {', '.join(names)}")
+    module = importlib.import_module(f"contin.problems.{name}")
+    prob = _from_module(module, "problem", name)
+    prob.source = name
+    prob.identity = {"kind": "builtin", "name": name,
+                     "sha256": source_sha256(getattr(module, "__file__", None))}
+    return prob
+
+
 def load_problem(spec: "str | Problem") -> Problem:
-    """Load a problem from a file path, ``module:attr``, or a built-in name (e.g. ``lorenz``)."""
+    """Load a problem from a file path, ``module:attr``, or a built-in name (e.g. ``lorenz``).
+
+    Only ever called with what a user typed or passed: never with anything read from a file
+    (files record an identity, which :func:`problem_for_file` checks)."""
     if isinstance(spec, Problem):
         return spec
     spec = str(spec)
@@ -321,8 +351,12 @@ def load_problem(spec: "str | Problem") -> Problem:
         path, attr = (head, tail) if (head and not os.path.exists(spec)) else (spec, "problem")
         if not os.path.exists(path):
             raise InputError(f"problem file {path!r} does not exist")
+        if os.path.isdir(path):
+            raise InputError(f"problem file {path!r} is a folder")
         modname = "contin_user_problem_" + str(abs(hash(os.path.abspath(path))))
         mspec = importlib.util.spec_from_file_location(modname, path)
+        if mspec is None or mspec.loader is None:
+            raise InputError(f"problem file {path!r} is not a Python file (give a .py file)")
         module = importlib.util.module_from_spec(mspec)
         try:
             mspec.loader.exec_module(module)
@@ -333,6 +367,8 @@ def load_problem(spec: "str | Problem") -> Problem:
                 from None
         prob = _from_module(module, attr, spec)
         prob.source = os.path.abspath(path) + ("" if attr == "problem" else ":" + attr)
+        prob.identity = {"kind": "file", "name": prob.name, "path": os.path.abspath(path),
+                         "attr": attr, "sha256": source_sha256(path)}
         return prob
     if ":" in spec:
         modname, attr = spec.split(":", 1)
@@ -342,14 +378,68 @@ def load_problem(spec: "str | Problem") -> Problem:
             raise InputError(f"cannot import module {modname!r}: {e}") from None
         prob = _from_module(module, attr, spec)
         prob.source = spec
+        path = getattr(module, "__file__", None)
+        prob.identity = {"kind": "module", "name": prob.name, "module": spec,
+                         "path": os.path.abspath(path) if path else None,
+                         "sha256": source_sha256(path)}
         return prob
-    names = builtin_problems()
-    if spec not in names:
+    return load_builtin(spec)
+
+
+def describe_identity(identity: dict) -> str:
+    """A problem identity in words, for messages and ``contin info``."""
+    kind, name = identity.get("kind"), identity.get("name", "?")
+    if kind == "builtin":
+        return f"the built-in problem {name!r}"
+    if kind == "file":
+        return f"the problem file {identity.get('path')} ({name!r})"
+    if kind == "module":
+        return f"the problem {identity.get('module')} ({name!r})"
+    if kind == "legacy":
+        return (f"the problem {name!r}, loaded from {identity.get('source')!r} (recorded by an "
+                "older contin, without a SHA-256)")
+    return f"the problem {name!r}, built in Python"
+
+
+def problem_for_file(identity: dict, file: str, given=None,
+                     trust_changed: bool = False) -> Problem:
+    """The problem to restart a file's work with, by the trust model (docs/reliability.md):
+    a built-in name resolves from ``problems/`` only; any other problem must be ``given`` by the
+    user (``--problem PATH``, ``problem=``), and is refused when its source's SHA-256 differs
+    from the recorded one (or none was recorded) unless ``trust_changed``.  Nothing named in the
+    file is imported or executed."""
+    kind = identity.get("kind")
+    if given is None:
+        if kind == "builtin":
+            try:
+                return load_builtin(str(identity.get("name")))
+            except InputError as e:
+                raise InputError(f"{file}: records {describe_identity(identity)}, which this "
+                                 f"contin does not have ({e})") from None
         raise InputError(
-            f"unknown problem {spec!r}: give a file path, module:attr, or one of the built-in "
-            f"problems: {', '.join(names)}"
-        )
-    module = importlib.import_module(f"contin.problems.{spec}")
-    prob = _from_module(module, "problem", spec)
-    prob.source = spec
+            f"{file} was computed with {describe_identity(identity)}; contin never loads code "
+            "named in a file: give the problem again with --problem PATH (Python: problem=...)")
+    prob = load_problem(given)
+    mine = prob.identity
+    recorded = identity.get("sha256")
+    if kind == "builtin":
+        same = mine.get("kind") == "builtin" and mine.get("name") == identity.get("name")
+        why = f"it was computed with {describe_identity(identity)}, not {describe_identity(mine)}"
+    elif mine.get("kind") == "python":
+        # a Problem object handed over in Python: nothing to hash; the names must agree
+        same = mine.get("name") == identity.get("name")
+        why = (f"it was computed with {describe_identity(identity)}, not with a problem named "
+               f"{mine.get('name')!r}")
+    elif not recorded:
+        same = False
+        why = (f"it records no SHA-256 of its problem's source ({describe_identity(identity)}), "
+               "so the problem given cannot be checked against it")
+    else:
+        same = mine.get("sha256") == recorded
+        why = (f"the source of {describe_identity(mine)} has SHA-256 "
+               f"{str(mine.get('sha256'))[:12]}…, but the file was computed with "
+               f"{describe_identity(identity)}, SHA-256 {recorded[:12]}…")
+    if not same and not trust_changed:
+        raise InputError(f"{file}: {why}; if that problem is the right one, add "
+                         "--trust-changed-problem (Python: trust_changed_problem=True)")
     return prob
