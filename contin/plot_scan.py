@@ -101,6 +101,7 @@ def plot_scan(res, path: str | None = None, maps: str = "both", title: str | Non
 
     if maps not in ("patterns", "impacts", "both"):
         raise InputError(f"maps must be 'patterns', 'impacts' or 'both', got {maps!r}")
+    _check_figure(path)
     pats = res.patterns() if maps != "impacts" else {}
     surfs = [s for s in res.impact_surfaces if s in res.surfaces] if maps != "patterns" else []
     n_cols = max(len(pats), len(surfs), 1)
@@ -159,9 +160,31 @@ def plot_scan(res, path: str | None = None, maps: str = "both", title: str | Non
                  + (f" ({res.definition['direction']})" if res.definition["mode"] == "rows"
                     else ""))
     if path:
-        fig.savefig(path, dpi=130)
+        save_figure(fig, path)
         plt.close(fig)
     return fig
+
+
+def _check_figure(path) -> None:
+    """Before drawing: a figure can be written at ``path`` (folder, extension)."""
+    if path:
+        from .io import FIGURE_EXTENSIONS, check_output
+
+        check_output(path, FIGURE_EXTENSIONS, what="figure")
+
+
+def save_figure(fig, path: str, dpi: int = 130) -> str:
+    """Write ``fig`` to ``path`` (``.png``, ``.pdf`` or ``.svg``; the folder checked first)
+    atomically: a temporary file renamed over ``path``, so an interrupted or failed drawing
+    never leaves half a figure."""
+    import os
+
+    from .io import FIGURE_EXTENSIONS, atomic_path, check_output
+
+    check_output(path, FIGURE_EXTENSIONS, what="figure")
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=dpi, format=os.path.splitext(path)[1][1:].lower())
+    return path
 
 
 def _branch_curve(branch, i: int):
@@ -186,6 +209,7 @@ def plot_sweep(data: dict, branches=(), path: str | None = None, state: str | No
 
     from .plot import _draw
 
+    _check_figure(path)
     names = data["state_names"]
     if state is None:
         amp = np.concatenate([r["amplitude"] for r in data["runs"].values()])
@@ -229,6 +253,6 @@ def plot_sweep(data: dict, branches=(), path: str | None = None, state: str | No
     fig.suptitle(title or f"{data['problem']}: sweep in {param}"
                  + (" (stable continuation solid, unstable dashed)" if branches else ""))
     if path:
-        fig.savefig(path, dpi=130)
+        save_figure(fig, path)
         plt.close(fig)
     return fig

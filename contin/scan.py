@@ -15,10 +15,16 @@ Chunks run one after the other on this machine, or as ``dask.distributed`` tasks
 scheduler is given (``"local"`` starts a ``LocalCluster``; ``"tcp://host:port"`` connects to one).
 The cells of a chunk are computed by the same code either way, so the results are identical.
 
-With ``path`` the scan is written to HDF5 after every chunk (to a temporary file, then renamed:
-never half a file).  The file holds the scan's definition and a done-mask; running the same scan
-with the same ``path`` again resumes: finished cells are read back, never recomputed.  A file
-from a different scan is refused, naming the first field that differs.
+With ``path = NAME.h5`` the scan is written while it runs to ``NAME.partial.h5`` after every
+chunk (atomically, :func:`contin.io.atomic_h5`: never half a file), and becomes ``NAME.h5`` when
+every cell is done.  The file holds the scan's definition and a done-mask; running the same scan
+with the same ``path`` again resumes from ``NAME.partial.h5``: finished cells are read back,
+never recomputed.  A partial file of a different scan is refused, naming the first field that
+differs; a finished ``NAME.h5`` of the same scan is returned as it is, one of a different scan
+is replaced when (and only when) the new scan completes.  Between chunks (and between columns
+of a rows-mode chunk) the scan polls :func:`contin.interrupt.stop_requested` (SIGINT/SIGTERM
+under the CLI): on a request it stops, keeps the partial file and returns with
+``interrupted = True``.
 
 Batching: with fixed-step RK4 (``method="rk4"``, the seed's method) the cells of a chunk — or,
 in rows mode, its rows, advancing together column by column — are integrated as one batch by
@@ -30,7 +36,8 @@ compiled integrator (a ``while_loop`` under ``vmap`` runs every lane as long as 
 selects whole output buffers each step: measured 12x slower); dask workers are their parallel
 path.  ``benchmarks/bench_scan.py`` measures both.
 
-File schema (``kind = "scan"``): attributes ``contin_version``, ``kind``, ``definition`` (JSON:
+File schema (``kind = "scan"``): attributes ``contin_version``, ``kind``, ``format_version``
+(:data:`SCAN_FORMAT`), ``problem_identity`` (JSON: which problem, never its code), ``definition`` (JSON:
 problem, params, x, y, mode, direction, t_end, transient, x0, simulate, classify, kick), and
 ``surfaces`` and ``impact_surfaces`` (JSON lists; the latter are the impact maps' surfaces,
 ``Problem.impact_surface_names``); datasets (shape ``(ny, nx)`` unless noted) ``x_values (nx,)``,
@@ -39,6 +46,8 @@ not periodic), ``period`` (float, NaN when not periodic), ``impacts (ny, nx, k)`
 crossings per ``n`` periods, NaN when not periodic or equilibrium), ``max_impact_velocity (ny, nx,
 k)`` (0 without impacts, NaN for failed/pending cells), ``label``, ``hint``, ``status``,
 ``reason`` (UTF-8 strings; ``label`` is the JSON of the problem's label dict or "").
+Format 2 (this contin) added ``format_version`` and ``problem_identity`` and calls a finished
+cell's status ``"completed"`` (format 1: ``"ok"``, read as ``"completed"``).
 """
 
 from __future__ import annotations
@@ -55,9 +64,15 @@ from typing import Callable, Mapping
 
 import numpy as np
 
+from . import interrupt
 from .errors import InputError
+from .io import atomic_h5, check_output, open_h5, partial_path, reading, remove_quietly
 from .problem import Problem, load_problem
-from .simulate import _num, check_times, classify, simulate, simulate_batch
+from .simulate import (_dataset, _json_list, _num, _positive, _str_attr, check_settings,
+                       check_times, classify, problem_identity, simulate, simulate_batch)
+
+#: ``format_version`` of the scan files this contin writes (and the newest it reads)
+SCAN_FORMAT = 2
 
 #: motion type -> code in ``ScanResult.type_code``
 TYPE_CODES = {"pending": -1, "equilibrium": 0, "periodic": 1, "unidentified": 2, "failed": 3}
@@ -81,9 +96,11 @@ class ScanResult:
     ``surfaces[j]`` per ``n`` periods; ``max_impact_velocity[..., j]``: the largest entering rate
     ``ġ`` on that surface after the transient (0 without impacts); ``label``: the problem's label
     as JSON (the bogie's n-p-q per wheelset) or ""; ``hint``: classify's hint for unidentified
-    motion; ``status``: ``"pending"``, ``"ok"``, ``"max_events"`` (classified, but crossings were
+    motion; ``status``: ``"pending"``, ``"completed"``, ``"max_events"`` (classified, but crossings were
     truncated) or a failure (``"diverged"``, ``"max_steps"``, ``"error"``); ``reason``: the
-    failure's message; ``done``: finished cells; ``definition``: what was scanned."""
+    failure's message; ``done``: finished cells; ``definition``: what was scanned;
+    ``interrupted``: the run stopped early on a stop request (``path`` is then the partial
+    file that holds the cells done)."""
 
     definition: dict
     x_param: str
@@ -104,6 +121,9 @@ class ScanResult:
     path: str | None = None
     #: the surfaces that are impacts (``Problem.impact_surface_names``): the maps draw these
     impact_surfaces: list = dataclasses.field(default_factory=list)
+    interrupted: bool = False
+    #: JSON of the problem's identity (``Problem.identity``), recorded in the file
+    problem_identity: str | None = None
 
     @property
     def shape(self):
@@ -278,7 +298,15 @@ def _resolve(problem, x, y, t_end, transient, mode, direction, x0, params, simul
     if bad:
         raise InputError(f"scan: unknown simulate option(s) {', '.join(bad)}; the options are: "
                          f"{', '.join(sorted(allowed))}")
-    x0v = _initial_state(problem, x0)
+    settings = {k: v for k, v in (simulate_kw or {}).items() if k != "section"}
+    check_settings(**settings, who="scan: ")
+    try:
+        kick = float(kick)
+    except (TypeError, ValueError):
+        raise InputError(f"scan: kick must be a number >= 0, got {kick!r}") from None
+    if not (math.isfinite(kick) and kick >= 0):
+        raise InputError(f"scan: kick must be a finite number >= 0, got {kick:g}")
+    x0v = _initial_state(base, x0)
     definition = {
         "problem": problem.name, "params": {k: float(v) for k, v in base.params.items()
                                             if k not in (xa[0], ya[0])},
@@ -321,7 +349,7 @@ def _record(traj, definition):
            "max_impact_velocity": vel,
            "label": "" if m.label is None else json.dumps(m.label, sort_keys=True),
            "hint": m.hint or "", "status": traj.status,
-           "reason": "" if traj.status == "ok" else traj.message}
+           "reason": "" if traj.status == "completed" else traj.message}
     return rec, np.asarray(traj.x_end, float)
 
 
@@ -365,7 +393,7 @@ def _failed(status, reason, surfaces):
 
 
 def run_chunk(problem, definition: dict, cells: list, batch: int | None = None,
-              on_column: Callable | None = None) -> list:
+              on_column: Callable | None = None, stop: Callable | None = None) -> list:
     """Compute the cells ``[(iy, ix), ...]`` of one chunk; returns ``[(iy, ix, record), ...]``.
 
     In rows mode ``cells`` are whole rows, in sweep order (the state is carried along a row);
@@ -373,7 +401,10 @@ def run_chunk(problem, definition: dict, cells: list, batch: int | None = None,
     cells (cells mode) or rows (rows mode) of the chunk are integrated as one batch of
     ``batch`` lanes (default: the chunk's size; give the full chunk size so a short last chunk
     is padded rather than recompiled).  This is the dask task; it is also what the local run
-    calls.  ``on_column(cells_done)``: called in rows mode after each column (progress)."""
+    calls.  ``on_column(cells_done)``: called in rows mode after each column (progress).
+    ``stop()``: polled between cells (cells mode, one by one) or columns (rows mode); when it
+    returns True the chunk ends early with the cells finished so far — none in rows mode,
+    whose rows are recomputed whole on resume (the state carried along a row is not kept)."""
     problem = load_problem(problem)
     xa, ya = definition["x"], definition["y"]
     xv, yv = np.linspace(*xa[1:3], xa[3]), np.linspace(*ya[1:3], ya[3])
@@ -385,7 +416,15 @@ def run_chunk(problem, definition: dict, cells: list, batch: int | None = None,
         return p
 
     if definition["mode"] != "rows":
-        res = _run_cells(problem, definition, [(params(iy, ix), x0) for iy, ix in cells], batch)
+        items = [(params(iy, ix), x0) for iy, ix in cells]
+        if stop is None or definition["simulate"].get("method") == "rk4":
+            res = _run_cells(problem, definition, items, batch)   # one batch: no place to poll
+        else:
+            res = []
+            for it in items:
+                if stop():
+                    break
+                res += _run_cells(problem, definition, [it], batch)
         return [(int(iy), int(ix), r) for (iy, ix), (r, _) in zip(cells, res)]
     rows = list(dict.fromkeys(iy for iy, _ in cells))
     order = [ix for iy, ix in cells if iy == rows[0]]
@@ -406,6 +445,8 @@ def run_chunk(problem, definition: dict, cells: list, batch: int | None = None,
             out.append((int(iy), int(ix), rec))
         if on_column is not None:
             on_column(len(out))
+        if stop is not None and len(out) < len(cells) and stop():
+            return []
     return out
 
 
@@ -434,17 +475,21 @@ def _chunks(definition, done, chunk):
 
 # -- files -------------------------------------------------------------------------------------
 
-def save_scan(res: ScanResult, path: str) -> None:
-    """Write ``res`` to HDF5 atomically (temporary file, then rename)."""
+def save_scan(res: ScanResult, path: str) -> str:
+    """Write ``res`` to HDF5 atomically (:func:`contin.io.atomic_h5`)."""
     import h5py
 
     from . import __version__
 
-    tmp = f"{path}.tmp{os.getpid()}"
     st = h5py.string_dtype()
-    with h5py.File(tmp, "w") as h:
+
+    def fill(h):
         h.attrs["contin_version"] = __version__
         h.attrs["kind"] = "scan"
+        h.attrs["format_version"] = SCAN_FORMAT
+        h.attrs["problem"] = str(res.definition.get("problem", ""))
+        h.attrs["problem_identity"] = res.problem_identity or json.dumps(
+            {"kind": "python", "name": str(res.definition.get("problem", ""))})
         h.attrs["definition"] = json.dumps(res.definition, sort_keys=True)
         h.attrs["surfaces"] = json.dumps(res.surfaces)
         h.attrs["impact_surfaces"] = json.dumps(res.impact_surfaces)
@@ -454,27 +499,83 @@ def save_scan(res: ScanResult, path: str) -> None:
         for k in ("label", "hint", "status", "reason"):
             h.create_dataset(k, data=np.asarray(getattr(res, k), dtype=object).astype(str)
                              .astype(object), dtype=st)
-    os.replace(tmp, path)
+
+    return atomic_h5(path, fill)
+
+
+def _definition(d, path: str) -> dict:
+    """A scan definition read from a file, checked for the fields the scan and the maps use."""
+    bad = lambda what: InputError(f"{path}: damaged scan file (definition: {what})")
+    if not isinstance(d, dict):
+        raise bad("not a JSON object")
+    missing = [k for k in _FIELDS if k not in d]
+    if missing:
+        raise bad(f"{', '.join(missing)} missing")
+    for k in ("x", "y"):
+        a = d[k]
+        if not (isinstance(a, list) and len(a) == 4 and isinstance(a[0], str)
+                and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in a[1:])
+                and float(a[3]).is_integer() and a[3] >= 1):
+            raise bad(f"{k} is not [parameter, lo, hi, count]")
+    if d["mode"] not in ("rows", "cells") or d["direction"] not in ("up", "down"):
+        raise bad(f"mode {d['mode']!r} / direction {d['direction']!r}")
+    for k in ("params", "simulate", "classify"):
+        if not isinstance(d[k], dict):
+            raise bad(f"{k} is not a JSON object")
+    if not isinstance(d["x0"], list):
+        raise bad("x0 is not a list")
+    return d
 
 
 def load_scan(path: str) -> ScanResult:
-    """Read a scan file written by :func:`scan` (finished or not)."""
-    import h5py
+    """Read a scan file written by :func:`scan` (finished or partial), checked: a file that is
+    not HDF5, damaged or truncated, of another kind, of a newer format, or whose datasets are
+    missing or misshapen raises one :class:`InputError` line naming the file.  Nothing in the
+    file is imported or executed (the problem is only named)."""
+    from .io import json_attr
 
-    try:
-        h = h5py.File(path, "r")
-    except OSError as e:
-        raise InputError(f"{path}: not a readable HDF5 file ({e})") from None
-    with h:
-        if h.attrs.get("kind") != "scan":
-            raise InputError(f"{path}: not a scan file (kind = {h.attrs.get('kind')!r})")
-        d = json.loads(h.attrs["definition"])
-        res = _empty(d, h["x_values"][()], h["y_values"][()], json.loads(h.attrs["surfaces"]))
-        res.impact_surfaces = json.loads(h.attrs.get("impact_surfaces", h.attrs["surfaces"]))
-        for k in ("done", "type_code", "n", "period", "impacts", "max_impact_velocity"):
-            setattr(res, k, h[k][()])
-        for k in ("label", "hint", "status", "reason"):
-            setattr(res, k, np.asarray(h[k].asstr()[()], dtype=object))
+    with reading(path), open_h5(path, ("scan",), newest=SCAN_FORMAT, what="scan file") as h:
+        d = _definition(json_attr(h, "definition", path), path)
+        nx, ny = int(d["x"][3]), int(d["y"][3])
+        surfaces = _json_list(h, "surfaces", path)
+        k = len(surfaces)
+        xv = _dataset(h, "x_values", path, (nx,))
+        yv = _dataset(h, "y_values", path, (ny,))
+        res = _empty(d, xv, yv, surfaces)
+        res.impact_surfaces = _json_list(h, "impact_surfaces", path, default=surfaces)
+        res.problem_identity = _str_attr(h, "problem_identity", path, "") or None
+        done = _dataset(h, "done", path, (ny, nx), dtype=None)
+        if done.dtype != bool:
+            raise InputError(f"{path}: damaged scan file (dataset 'done' is not boolean)")
+        res.done = done
+        tc = _dataset(h, "type_code", path, (ny, nx), dtype=None)
+        if tc.dtype.kind not in "iu" or not np.isin(tc, list(TYPE_NAMES)).all():
+            raise InputError(f"{path}: damaged scan file (dataset 'type_code' holds codes "
+                             f"other than {sorted(TYPE_NAMES)})")
+        res.type_code = tc.astype(np.int8)
+        n = _dataset(h, "n", path, (ny, nx), dtype=None)
+        if n.dtype.kind not in "iu":
+            raise InputError(f"{path}: damaged scan file (dataset 'n' is not integer)")
+        res.n = n.astype(np.int64)
+        res.period = _dataset(h, "period", path, (ny, nx))
+        res.impacts = _dataset(h, "impacts", path, (ny, nx, k))
+        res.max_impact_velocity = _dataset(h, "max_impact_velocity", path, (ny, nx, k))
+        for key in ("label", "hint", "status", "reason"):
+            if key not in h:
+                raise InputError(f"{path}: damaged scan file (dataset {key!r} is missing)")
+            if h[key].shape != (ny, nx) or h[key].dtype.kind not in "OSU":
+                raise InputError(f"{path}: damaged scan file (dataset {key!r} has shape "
+                                 f"{h[key].shape}, expected ({ny}, {nx}) strings)")
+            setattr(res, key, np.asarray(h[key].asstr()[()], dtype=object))
+    for lab in set(res.label.ravel()) - {""}:
+        try:
+            ok = isinstance(json.loads(lab), dict)
+        except ValueError:
+            ok = False
+        if not ok:
+            raise InputError(f"{path}: damaged scan file (a cell label is not a JSON object: "
+                             f"{lab[:40]!r})")
+    res.status[res.status == "ok"] = "completed"      # format 1
     res.path = path
     return res
 
@@ -535,7 +636,8 @@ def scan(problem, x=("v", 0.0, 1.0, 2), y=("mu", 0.0, 1.0, 2), *, t_end: float,
     ``t_end``, ``transient``: per cell (time units); ``mode``: ``"rows"`` (each row a sweep in
     ``x``, ``direction`` ``"up"`` or ``"down"``, the state carried over) or ``"cells"`` (each
     cell from ``x0``); ``x0``: initial state (default the problem's); ``params``: overrides of
-    the other parameters; ``path``: HDF5 file, written after every chunk, resumed if it exists;
+    the other parameters; ``path``: the HDF5 file ``NAME.h5`` (``NAME.partial.h5`` while
+    unfinished: written after every chunk, resumed if it exists);
     ``chunk``: cells (cells mode, default 32) or rows (rows mode, default 8 with RK4, else 1)
     per chunk — with ``method="rk4"`` also the batch width;
     ``scheduler``: ``None`` (this process), ``"local"`` (a dask ``LocalCluster`` of
@@ -543,15 +645,26 @@ def scan(problem, x=("v", 0.0, 1.0, 2), y=("mu", 0.0, 1.0, 2), *, t_end: float,
     a line per chunk with an ETA on stderr; ``classify_kw``: options of ``classify``;
     ``callback(result, chunk_index)``: called after each chunk is stored (and saved);
     ``simulate_kw``: options of ``simulate`` (``method``, ``dt``, ``rtol``, ...).
-    Raises :class:`InputError` on bad input; failing cells are marked failed, not raised.
+    Raises :class:`InputError` on bad input (every setting is checked before any cell runs);
+    failing cells are marked failed, not raised.
 
-    Notes: an interruption inside a chunk loses that chunk's cells (they are recomputed on
-    resume), never a saved one — pick ``chunk`` to bound that loss.  ``scheduler="local"``
+    Files and interruptions: with ``path = NAME.h5`` the work goes to ``NAME.partial.h5`` after
+    every chunk and to ``NAME.h5`` once every cell is done (the partial file is then removed);
+    see the module docstring for resuming.  A stop request
+    (:func:`contin.interrupt.stop_requested`, polled between chunks, between columns of a
+    rows-mode chunk and between the cells of an adaptive cells-mode chunk) ends the scan with
+    ``interrupted = True`` and ``path`` the partial file; an exception (``KeyboardInterrupt``
+    in the Python API) inside a chunk loses that chunk's cells, never a saved one — pick
+    ``chunk`` to bound that loss.
+
+    Notes: ``scheduler="local"``
     starts worker processes by ``spawn``: a script that calls it must guard its entry point
     with ``if __name__ == "__main__":``.  Tasks send the problem by name (or file) when it was
     loaded that way, else the ``Problem`` object itself (its functions must be picklable by
     cloudpickle)."""
     problem = load_problem(problem)
+    if path is not None:
+        path = check_output(path, (".h5",), option="scan: path", what="scan")
     definition, xv, yv = _resolve(problem, x, y, t_end, transient, mode, direction, x0, params,
                                   simulate_kw, classify_kw, kick)
     batched = definition["simulate"].get("method") == "rk4"
@@ -559,20 +672,38 @@ def scan(problem, x=("v", 0.0, 1.0, 2), y=("mu", 0.0, 1.0, 2), *, t_end: float,
         chunk = (8 if batched else 1) if mode == "rows" else 32
     if isinstance(chunk, bool) or not isinstance(chunk, (int, np.integer)) or chunk < 1:
         raise InputError(f"scan: chunk must be a whole number >= 1, got {chunk!r}")
+    timeout = _positive(timeout, "timeout (seconds a scheduler has to answer)", "scan: ")
+    if n_workers is not None and (isinstance(n_workers, bool) or not isinstance(
+            n_workers, (int, np.integer)) or n_workers < 1):
+        raise InputError(f"scan: n_workers must be a whole number >= 1, got {n_workers!r}")
     batch = int(chunk)
     surfaces = list(problem.surface_names)
-    res = None
-    if path is not None and os.path.exists(path):
+    partial = None if path is None else partial_path(path)
+    res, replaces = None, None
+    if partial is not None and os.path.exists(partial):
+        old = load_scan(partial)
+        why = _mismatch(old.definition, definition)
+        if why:
+            raise InputError(f"scan: {partial} holds an interrupted run of a different scan "
+                             f"({why}); resume that one with its own command, or remove the "
+                             "file to start this one")
+        res = old
+    elif path is not None and os.path.exists(path):
         old = load_scan(path)
         why = _mismatch(old.definition, definition)
         if why:
-            raise InputError(f"scan: {path} holds a different scan ({why}); give another path "
-                             "or remove the file")
-        res = old
+            replaces = why
+        else:
+            res = old           # finished: nothing to do (an unfinished one of format 1: resumed)
     if res is None:
         res = _empty(definition, xv, yv, surfaces)
     res.impact_surfaces = list(problem.impact_surface_names)
-    res.path = path
+    res.problem_identity = problem_identity(problem)
+    res.path, res.interrupted = path, False
+    if replaces and progress:
+        print(f"scan: {path} holds a different scan ({replaces}); it is replaced when this "
+              f"scan completes (until then the work is kept in {partial})", file=sys.stderr,
+              flush=True)
     chunks = _chunks(definition, res.done, int(chunk))
     total = int(res.done.size)
     n_done0 = int(res.done.sum())
@@ -586,16 +717,36 @@ def scan(problem, x=("v", 0.0, 1.0, 2), y=("mu", 0.0, 1.0, 2), *, t_end: float,
         print(f"scan {definition['problem']}: {done}/{total} cells ({100 * done / total:.0f}%), "
               f"{where}, {el:.1f} s elapsed, ETA {eta:.1f} s", file=sys.stderr, flush=True)
 
+    def save():
+        """The partial file after a chunk; the final file (the partial one removed) at the
+        end."""
+        if path is None:
+            return
+        if res.complete:
+            save_scan(res, path)
+            remove_quietly(partial)
+        else:
+            save_scan(res, partial)
+
     def finish(i, records):
         _store(res, records)
-        if path is not None:
-            save_scan(res, path)
+        if records:
+            save()
         if progress:
             report(int(res.done.sum()), f"chunk {i + 1}/{len(chunks)}")
         if callback is not None:
             callback(res, i)
 
+    def stopped():
+        res.interrupted = True
+        if partial is not None:
+            res.path = partial if os.path.exists(partial) else None
+        return res
+
+    stop = lambda: interrupt.stop_requested()
     if not chunks:
+        if path is not None and os.path.exists(partial):
+            save()      # every cell was done but not yet renamed (a stop at the very end)
         return res
     if scheduler is None:
         last = [time.perf_counter()]
@@ -607,11 +758,13 @@ def scan(problem, x=("v", 0.0, 1.0, 2), y=("mu", 0.0, 1.0, 2), *, t_end: float,
                 report(int(res.done.sum()) + n_in_chunk, f"in chunk {i + 1}/{len(chunks)}")
 
         for i, cells in enumerate(chunks):
+            if stop():
+                return stopped()
             finish(i, run_chunk(problem, definition, cells, batch,
-                                on_column=lambda n, i=i: column(i, n)))
-        return res
+                                on_column=lambda n, i=i: column(i, n), stop=stop))
+        return stopped() if not res.complete and stop() else res
 
-    client, cluster = _client(scheduler, float(timeout), n_workers)
+    client, cluster = _client(scheduler, timeout, n_workers)
     try:
         from dask.distributed import as_completed
 
@@ -623,6 +776,9 @@ def scan(problem, x=("v", 0.0, 1.0, 2), y=("mu", 0.0, 1.0, 2), *, t_end: float,
                 for i, cells in enumerate(chunks)}
         for fut in as_completed(list(futs)):
             finish(futs[fut], fut.result())
+            if stop() and not res.complete:
+                client.cancel(list(futs))
+                return stopped()
     finally:
         client.close()
         if cluster is not None:

@@ -71,7 +71,7 @@ class Trajectory:
     direction after the transient; ``impacts``: per surface name, the entering crossings after the
     transient; ``crossings``: every recorded crossing after the transient (``t``, ``surface``
     index — the section is index ``len(surface_names)`` —, ``direction``, ``x``, ``rate``);
-    ``status``: ``"ok"``, ``"diverged"`` (the state or the field became non-finite),
+    ``status``: ``"completed"``, ``"diverged"`` (the state or the field became non-finite),
     ``"max_steps"`` or ``"max_events"`` (the run stopped recording); ``message`` says what
     happened; ``stats``: work counters."""
 
@@ -96,7 +96,8 @@ class Trajectory:
 
     @property
     def ok(self) -> bool:
-        return self.status == "ok"
+        """The run reached ``t_end`` with every crossing recorded (``status == "completed"``)."""
+        return self.status == "completed"
 
 
 @dataclasses.dataclass
@@ -233,18 +234,50 @@ def check_times(t_end, transient, who: str = "") -> tuple[float, float]:
     return t_end, transient
 
 
+def _positive(value, name: str, who: str = "", what: str = "number") -> float:
+    """``value`` as a float if it is a finite number > 0, else an InputError naming ``name``."""
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise InputError(f"{who}{name} must be a {what} > 0, got {value!r}") from None
+    if not (math.isfinite(v) and v > 0):
+        raise InputError(f"{who}{name} must be a finite {what} > 0, got {v:g}")
+    return v
+
+
+def _whole(value, name: str, least: int, who: str = "") -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < least:
+        raise InputError(f"{who}{name} must be a whole number >= {least}, got {value!r}")
+    return int(value)
+
+
+def check_settings(method: str = "dopri5", dt=None, rtol=1e-9, atol=1e-12, max_events=4096,
+                   n_samples=2001, max_steps=1_000_000, who: str = "") -> dict:
+    """The integration settings of :func:`simulate` checked (an InputError naming the first
+    bad one): ``method`` ``"dopri5"`` or ``"rk4"``; ``dt`` a finite step > 0, required by
+    ``"rk4"`` (and checked whenever given); ``rtol``, ``atol`` finite and > 0; ``max_events``,
+    ``max_steps`` >= 1 and ``n_samples`` >= 2 whole numbers.  Returns them normalised.
+    Called before any work by :func:`simulate`, :func:`sweep` and :func:`contin.scan.scan`."""
+    if method not in ("dopri5", "rk4"):
+        raise InputError(f"{who}method must be 'dopri5' (adaptive) or 'rk4' (fixed step dt), "
+                         f"got {method!r}")
+    if dt is not None:
+        dt = _positive(dt, "dt (the RK4 step)", who, "time step")
+    elif method == "rk4":
+        raise InputError(f"{who}method 'rk4' needs a fixed step: give dt > 0 (--dt)")
+    rtol, atol = _positive(rtol, "rtol", who), _positive(atol, "atol", who)
+    return dict(method=method, dt=dt, rtol=rtol, atol=atol,
+                max_events=_whole(max_events, "max_events", 1, who),
+                n_samples=_whole(n_samples, "n_samples", 2, who),
+                max_steps=_whole(max_steps, "max_steps", 1, who))
+
+
 def _setup(problem, t_end, transient, method, dt, rtol, atol, section, max_events, n_samples,
            max_steps) -> dict:
     """Validate the settings shared by :func:`simulate` and :func:`simulate_batch`."""
     t_end, transient = check_times(t_end, transient)
-    if method not in ("dopri5", "rk4"):
-        raise InputError(f"method must be 'dopri5' or 'rk4', got {method!r}")
-    if method == "rk4" and (dt is None or not (math.isfinite(float(dt)) and float(dt) > 0)):
-        raise InputError("method='rk4' needs a fixed step dt > 0")
-    if not (rtol > 0 and atol > 0):
-        raise InputError("rtol and atol must be > 0")
-    if int(max_events) < 1 or int(n_samples) < 2:
-        raise InputError("max_events must be >= 1 and n_samples >= 2")
+    c = check_settings(method, dt, rtol, atol, max_events, n_samples, max_steps)
+    dt, rtol, atol = c["dt"], c["rtol"], c["atol"]
     sec = _default_section(problem) if section is None else section
     if (not isinstance(sec, tuple) or len(sec) != 2 or not callable(sec[0])
             or sec[1] not in (-1, 0, 1)):
@@ -317,7 +350,7 @@ def simulate(problem, t_end: float, *, params: Mapping[str, float] | None = None
             m, x_end = 0, np.asarray(x_start)
             cr = _empty_crossings(problem.n, k_sec + 1)
         truncated = m > K
-        stat = {0: "ok", 1: "max_steps", 2: "diverged"}[status]
+        stat = {0: "completed", 1: "max_steps", 2: "diverged"}[status]
         stats["n_crossings"] = m
         lane = (xs, cr, x_end, t_reached, stat, stats, truncated)
     else:
@@ -385,7 +418,7 @@ def _assemble(problem, st, x0, pvec, xs, cr, x_end, t_reached, stat, stats, trun
     """The :class:`Trajectory` of one run from its integration results."""
     K, sdir, transient, t_end = st["K"], st["sdir"], st["transient"], st["t_end"]
     k_sec = len(problem.surface_names)
-    stat = "max_events" if (stat == "ok" and truncated) else stat
+    stat = "max_events" if (stat == "completed" and truncated) else stat
     message = _message(problem, stat, t_reached, x_end, xs, K, st["settings"])
     # exclude the section crossings in the wrong direction and any non-finite record
     good = np.all(np.isfinite(cr["x"]), axis=1) if len(cr["t"]) else np.zeros(0, bool)
@@ -446,7 +479,7 @@ def _rk4_lane(fns, problem, X, rec, done, n_steps, hstep, transient, t_end, ts, 
     transient, the final state, the time reached and the status."""
     finite = np.all(np.isfinite(X), axis=1)
     last = int(np.argmin(finite)) - 1 if not finite.all() else X.shape[0] - 1
-    stat = "ok" if (finite.all() and done >= n_steps) else "diverged"
+    stat = "completed" if (finite.all() and done >= n_steps) else "diverged"
     tgrid = np.arange(X.shape[0]) * hstep
     t_reached = float(tgrid[max(last, 0)])
     Xg = np.stack([np.interp(transient + ts, tgrid, X[:, i], right=np.nan)
@@ -471,8 +504,8 @@ def _rk4_lane(fns, problem, X, rec, done, n_steps, hstep, transient, t_end, ts, 
 
 
 def _message(problem, stat, t_reached, x_end, xs, K, settings) -> str:
-    if stat == "ok":
-        return "ok"
+    if stat == "completed":
+        return f"completed: t = {t_reached:.6g} reached"
     if stat == "max_steps":
         return (f"stopped at t = {t_reached:.6g}: {settings['max_steps']} steps reached; raise "
                 "max_steps or loosen rtol/atol")
@@ -674,24 +707,44 @@ def classify(traj: Trajectory, *, tol: float | None = None, max_period: int = 32
     return Motion("unidentified", hint=hint, lyapunov=lam, data=data)
 
 
-def save_trajectory(traj: Trajectory, path: str, motion: Motion | None = None) -> None:
-    """Write a trajectory (and its classification) to HDF5: datasets ``t``, ``x``,
-    ``section_times``, ``section_points`` and per surface ``impacts/<name>/{t, x, velocity}``;
-    attributes ``kind = "trajectory"``, ``problem``, ``params`` (JSON), ``status``, ``message``,
-    ``motion`` (JSON). Written to a temporary file first, then renamed (never half a file)."""
-    import json
-    import os
+#: ``format_version`` of the trajectory and sweep files this contin writes (and the newest it
+#: reads).  2: ``problem_identity`` replaces ``problem_source``; status ``"completed"`` (was
+#: ``"ok"``); sweep files carry a run ``status``.
+TRAJECTORY_FORMAT = 2
+SWEEP_FORMAT = 2
 
-    import h5py
 
+def problem_identity(problem: Problem) -> str:
+    """The JSON that a file records of the problem it was computed with: ``Problem.identity``
+    (which problem, never its code), else ``{"kind": "python", "name": ...}``."""
+    ident = getattr(problem, "identity", None)
+    if not isinstance(ident, Mapping):
+        ident = {"kind": "python", "name": problem.name}
+    return json.dumps(dict(ident), sort_keys=True, default=str)
+
+
+def _common_attrs(h, kind: str, version: int, problem: Problem) -> None:
     from . import __version__
 
-    tmp = path + ".tmp"
-    with h5py.File(tmp, "w") as h:
-        h.attrs["contin_version"] = __version__
-        h.attrs["kind"] = "trajectory"
-        h.attrs["problem"] = traj.problem.name
-        h.attrs["problem_source"] = traj.problem.source or ""
+    h.attrs["contin_version"] = __version__
+    h.attrs["kind"] = kind
+    h.attrs["format_version"] = int(version)
+    h.attrs["problem"] = problem.name
+    h.attrs["problem_identity"] = problem_identity(problem)
+
+
+def save_trajectory(traj: Trajectory, path: str, motion: Motion | None = None) -> str:
+    """Write a trajectory (and its classification) to HDF5 atomically
+    (:func:`contin.io.atomic_h5`: a complete file or none): datasets ``t``, ``x``,
+    ``section_times``, ``section_points``, ``x0``, ``x_end`` and per surface
+    ``impacts/<name>/{t, x, velocity}``; attributes ``kind = "trajectory"``, ``format_version``
+    (:data:`TRAJECTORY_FORMAT`), ``problem``, ``problem_identity`` (JSON), ``params``,
+    ``state_names`` (JSON), ``status``, ``message``, ``t_end``, ``transient``, ``motion``
+    (JSON).  Read back with :func:`load_trajectory`."""
+    from .io import atomic_h5
+
+    def fill(h):
+        _common_attrs(h, "trajectory", TRAJECTORY_FORMAT, traj.problem)
         h.attrs["params"] = json.dumps({k: float(v) for k, v in traj.params.items()})
         h.attrs["state_names"] = json.dumps(list(traj.problem.state_names))
         h.attrs["status"] = traj.status
@@ -699,14 +752,115 @@ def save_trajectory(traj: Trajectory, path: str, motion: Motion | None = None) -
         h.attrs["t_end"], h.attrs["transient"] = traj.t_end, traj.transient
         if motion is not None:
             h.attrs["motion"] = json.dumps(motion.to_dict())
+        n = traj.problem.n
         for name in ("t", "x", "section_times", "section_points", "x0", "x_end"):
-            h.create_dataset(name, data=np.asarray(getattr(traj, name), dtype=float))
+            a = np.asarray(getattr(traj, name), dtype=float)
+            if name == "section_points":
+                a = a.reshape(-1, n)
+            h.create_dataset(name, data=a)
         g = h.create_group("impacts")
         for name, imp in traj.impacts.items():
             s = g.create_group(name)
-            for k in ("t", "x", "velocity"):
-                s.create_dataset(k, data=np.asarray(getattr(imp, k), dtype=float))
-    os.replace(tmp, path)
+            s.create_dataset("t", data=np.asarray(imp.t, dtype=float))
+            s.create_dataset("x", data=np.asarray(imp.x, dtype=float).reshape(-1, n))
+            s.create_dataset("velocity", data=np.asarray(imp.velocity, dtype=float))
+
+    return atomic_h5(path, fill)
+
+
+def _str_attr(h, name: str, path: str, default=None) -> str:
+    if name not in h.attrs:
+        if default is not None:
+            return default
+        raise InputError(f"{path}: damaged contin file (attribute {name!r} is missing)")
+    v = h.attrs[name]
+    return v.decode() if isinstance(v, bytes) else str(v)
+
+
+def _dataset(h, name: str, path: str, shape: tuple, dtype=float) -> np.ndarray:
+    """Dataset ``name`` read whole and checked against ``shape`` (``None``: any length)."""
+    if name not in h:
+        raise InputError(f"{path}: damaged contin file (dataset {name!r} is missing)")
+    a = np.asarray(h[name][()])
+    if a.ndim != len(shape) or any(want is not None and got != want
+                                   for got, want in zip(a.shape, shape)):
+        want = "(" + ", ".join("any" if w is None else str(w) for w in shape) + ")"
+        raise InputError(f"{path}: damaged contin file (dataset {name!r} has shape "
+                         f"{a.shape}, expected {want})")
+    if dtype is float:
+        if a.dtype.kind not in "fiub":
+            raise InputError(f"{path}: damaged contin file (dataset {name!r} is not numeric)")
+        a = a.astype(float)
+    return a
+
+
+def _json_list(h, name: str, path: str, length: int | None = None, default=None) -> list:
+    from .io import json_attr
+
+    v = json_attr(h, name, path, default)
+    if not isinstance(v, list) or (length is not None and len(v) != length):
+        what = "a list" if length is None else f"a list of {length}"
+        raise InputError(f"{path}: damaged contin file (attribute {name!r} is not {what})")
+    return v
+
+
+def _state_names(h, path: str) -> list:
+    names = _json_list(h, "state_names", path)
+    if not names or not all(isinstance(n, str) for n in names):
+        raise InputError(f"{path}: damaged contin file (attribute 'state_names' is not a list "
+                         "of names)")
+    return names
+
+
+def _identity(h, path: str) -> dict:
+    """The recorded problem identity (data only: nothing is loaded or executed from it)."""
+    from .io import json_attr
+
+    if "problem_identity" in h.attrs:
+        ident = json_attr(h, "problem_identity", path)
+        if isinstance(ident, dict):
+            return ident
+    return {"kind": "unknown", "name": _str_attr(h, "problem", path)}
+
+
+def load_trajectory(path: str) -> dict:
+    """Read a trajectory file written by :func:`save_trajectory`, checked: a file that is not
+    HDF5, damaged or truncated, of another kind, of a newer format, or with missing or
+    misshapen datasets raises one :class:`InputError` line naming the file.  Returns plain data
+    (the problem is named, never loaded): ``{"problem", "problem_identity", "params",
+    "state_names", "status", "message", "t_end", "transient", "motion" (dict or None), "t",
+    "x", "section_times", "section_points", "x0", "x_end", "impacts": {surface: {"t", "x",
+    "velocity"}}}``."""
+    from .io import json_attr, open_h5, reading
+
+    with reading(path), open_h5(path, ("trajectory",), newest=TRAJECTORY_FORMAT,
+                                what="trajectory file") as h:
+        names = _state_names(h, path)
+        n = len(names)
+        params = json_attr(h, "params", path)
+        if not isinstance(params, dict):
+            raise InputError(f"{path}: damaged contin file (attribute 'params' is not a dict)")
+        motion = json_attr(h, "motion", path) if "motion" in h.attrs else None
+        t = _dataset(h, "t", path, (None,))
+        st = _dataset(h, "section_times", path, (None,))
+        out = {"problem": _str_attr(h, "problem", path), "problem_identity": _identity(h, path),
+               "params": params, "state_names": names, "status": _str_attr(h, "status", path),
+               "message": _str_attr(h, "message", path, ""),
+               "t_end": float(h.attrs["t_end"]), "transient": float(h.attrs["transient"]),
+               "motion": motion, "t": t, "x": _dataset(h, "x", path, (len(t), n)),
+               "section_times": st,
+               "section_points": _dataset(h, "section_points", path, (len(st), n)),
+               "x0": _dataset(h, "x0", path, (n,)), "x_end": _dataset(h, "x_end", path, (n,)),
+               "impacts": {}}
+        if out["status"] == "ok":      # format 1
+            out["status"] = "completed"
+        for name in (h["impacts"] if "impacts" in h else ()):
+            pre = f"impacts/{name}/"
+            it = _dataset(h, pre + "t", path, (None,))
+            out["impacts"][name] = {
+                "t": it, "x": _dataset(h, pre + "x", path, (len(it), n)),
+                "velocity": _dataset(h, pre + "velocity", path, (len(it),))}
+    return out
 
 
 # -- one-parameter sweeps by simulation ----------------------------------------------------------
@@ -732,6 +886,8 @@ class Sweep:
     #: per surface, per value: ±1 per impact, the sign of the state the surface depends on most
     #: (``|y_w| − η``: +1 the flange on the y_w > 0 side, −1 the other one)
     impact_side: dict = dataclasses.field(default_factory=dict)
+    #: the sweep stopped early on a stop request (SIGINT/SIGTERM): ``values`` are those done
+    interrupted: bool = False
 
     def summary(self) -> list:
         return [dict(m.to_dict(), **{self.param: float(v)})
@@ -746,18 +902,45 @@ def sweep(problem, param: str, values, t_end: float, *, transient: float = 0.0, 
     ``kick``: a relative perturbation of the carried-over state (first component), so that an
     equilibrium that has lost stability is left, as any real disturbance would.  Each value runs
     ``t_end`` time units, the first ``transient`` of them unrecorded.  One compiled integrator
-    serves every value (the parameter is traced)."""
+    serves every value (the parameter is traced).
+
+    Every setting is checked before the first value runs.  Between values the sweep polls
+    :func:`contin.interrupt.stop_requested` (SIGINT/SIGTERM under the CLI): on a request it
+    returns the values done so far with ``interrupted = True``."""
+    from . import interrupt
+
     problem = load_problem(problem)
     problem.check_param(param)
-    vals = np.asarray(values, dtype=float).ravel()
+    try:
+        vals = np.asarray(values, dtype=float).ravel()
+    except (TypeError, ValueError):
+        raise InputError(f"sweep: the values of {param!r} must be numbers") from None
     if vals.size == 0 or not np.all(np.isfinite(vals)):
         raise InputError(f"sweep: give finite values of {param!r}")
+    check_times(t_end, transient, "sweep: ")
+    allowed = {"method", "dt", "rtol", "atol", "max_events", "n_samples", "max_steps"}
+    check_settings(**{k: v for k, v in simulate_kw.items() if k in allowed}, who="sweep: ")
+    try:
+        kick = float(kick)
+    except (TypeError, ValueError):
+        raise InputError(f"sweep: kick must be a number >= 0, got {kick!r}") from None
+    if not (math.isfinite(kick) and kick >= 0):
+        raise InputError(f"sweep: kick must be a finite number >= 0, got {kick:g}")
     base = dict(params or {})
-    state = None if x0 is None else x0
+    if param in base:
+        raise InputError(f"sweep: params sets {param!r}, which the sweep varies")
+    checked = problem.with_params(**base) if base else problem
+    for v in (vals.min(), vals.max()):
+        problem.check_value(param, float(v))
+    state = None if x0 is None else _initial_state(checked, x0)
     motions, amps, secs, status = [], [], [], []
     vel = {k: [] for k in problem.surface_names}
     side = {k: [] for k in problem.surface_names}
+    stopped = False
     for v in vals:
+        if interrupt.stop_requested():
+            stopped = True
+            break
         p = dict(base)
         p[param] = float(v)
         traj = simulate(problem, t_end, params=p, x0=state, transient=transient, **simulate_kw)
@@ -778,8 +961,9 @@ def sweep(problem, param: str, values, t_end: float, *, transient: float = 0.0, 
         state = np.asarray(traj.x_end, float).copy()
         state[0] += kick * max(1.0, float(np.max(np.abs(state))))
     direction = "up" if vals.size < 2 or vals[-1] >= vals[0] else "down"
-    return Sweep(param, vals, direction, motions, np.array(amps), secs, vel, status,
-                 None if state is None else np.asarray(state, float), side)
+    amps = np.array(amps) if amps else np.zeros((0, problem.n))
+    return Sweep(param, vals[:len(motions)], direction, motions, amps, secs, vel, status,
+                 None if state is None else np.asarray(state, float), side, stopped)
 
 
 def impact_side(problem: Problem, surface: str, xs, pvec) -> np.ndarray:
@@ -797,36 +981,42 @@ def impact_side(problem: Problem, surface: str, xs, pvec) -> np.ndarray:
     return np.where(xs[r, i] != 0, np.sign(xs[r, i]), 1.0)
 
 
-def save_sweeps(path: str, problem: Problem, runs: Mapping[str, Sweep], flags=None) -> None:
-    """Write sweeps (``{"up": Sweep, "down": Sweep}``) to HDF5 (``kind = "sweep"``), atomically.
+def save_sweeps(path: str, problem: Problem, runs: Mapping[str, Sweep], flags=None) -> str:
+    """Write sweeps (``{"up": Sweep, "down": Sweep}``) to HDF5 (``kind = "sweep"``) atomically
+    (:func:`contin.io.atomic_h5`).
 
-    Schema: attributes ``contin_version``, ``kind``, ``problem``, ``param``, ``params`` (JSON),
-    ``state_names``, ``impact_surfaces`` (JSON); a group per run with ``values``, ``amplitude``
-    (values × states), attribute ``motions`` (JSON list of :meth:`Motion.to_dict`), and groups
-    ``section/<i>`` (points × states), ``impact_velocity/<surface>/<i>``,
-    ``impact_side/<surface>/<i>`` (per value ``i``, 5 digits); ``coexistence`` (bool per value of
-    the first run) when both directions ran."""
-    import h5py
+    Schema: attributes ``contin_version``, ``kind``, ``format_version`` (:data:`SWEEP_FORMAT`),
+    ``problem``, ``problem_identity`` (JSON), ``param``, ``params`` (JSON), ``state_names``,
+    ``impact_surfaces`` (JSON), ``status`` (``"completed"``, or ``"interrupted"`` when a run
+    stopped early: its values are those done); a group per run with ``values``, ``amplitude``
+    (values × states), attributes ``motions`` (JSON list of :meth:`Motion.to_dict`), ``status``
+    (JSON list, per value) and ``interrupted``, and groups ``section/<i>`` (points × states),
+    ``impact_velocity/<surface>/<i>``, ``impact_side/<surface>/<i>`` (per value ``i``, 5
+    digits); ``coexistence`` (bool per value of the first run) when both directions ran."""
+    from .io import atomic_h5
 
-    from . import __version__
+    runs = dict(runs)
+    if not runs:
+        raise InputError("save_sweeps: no sweep to write")
+    n = problem.n
 
-    tmp = f"{path}.tmp{os.getpid()}"
-    with h5py.File(tmp, "w") as h:
-        h.attrs["contin_version"] = __version__
-        h.attrs["kind"] = "sweep"
-        h.attrs["problem"] = problem.name
+    def fill(h):
+        _common_attrs(h, "sweep", SWEEP_FORMAT, problem)
         h.attrs["param"] = next(iter(runs.values())).param
         h.attrs["params"] = json.dumps(problem.params)
         h.attrs["state_names"] = json.dumps(list(problem.state_names))
         h.attrs["impact_surfaces"] = json.dumps(list(problem.impact_surface_names))
+        h.attrs["status"] = ("interrupted" if any(r.interrupted for r in runs.values())
+                             else "completed")
         for k, r in runs.items():
             g = h.create_group(k)
-            g.create_dataset("values", data=r.values)
-            g.create_dataset("amplitude", data=r.amplitude)
+            g.create_dataset("values", data=np.asarray(r.values, float))
+            g.create_dataset("amplitude", data=np.asarray(r.amplitude, float).reshape(-1, n))
             g.attrs["motions"] = json.dumps([m.to_dict() for m in r.motions])
             g.attrs["status"] = json.dumps(list(r.status))
+            g.attrs["interrupted"] = bool(r.interrupted)
             for i, P in enumerate(r.section):
-                g.create_dataset(f"section/{i:05d}", data=np.asarray(P, float))
+                g.create_dataset(f"section/{i:05d}", data=np.asarray(P, float).reshape(-1, n))
             for name, per in (("impact_velocity", r.impact_velocity),
                               ("impact_side", r.impact_side)):
                 for surf, vs in per.items():
@@ -834,37 +1024,62 @@ def save_sweeps(path: str, problem: Problem, runs: Mapping[str, Sweep], flags=No
                         g.create_dataset(f"{name}/{surf}/{i:05d}", data=np.asarray(v, float))
         if flags is not None:
             h.create_dataset("coexistence", data=np.asarray(flags, dtype=bool))
-    os.replace(tmp, path)
+
+    return atomic_h5(path, fill)
 
 
 def load_sweeps(path: str) -> dict:
-    """Read a sweep file: ``{"problem", "param", "params", "state_names", "impact_surfaces",
-    "runs": {name: {"values", "amplitude", "motions", "status", "section" (list),
-    "impact_velocity" / "impact_side" ({surface: list})}}, "coexistence"}``."""
-    import h5py
+    """Read a sweep file, checked (one :class:`InputError` line naming the file for a file that
+    is not HDF5, damaged or truncated, of another kind or a newer format, or whose datasets are
+    missing or misshapen): ``{"problem", "problem_identity", "param", "params",
+    "state_names", "impact_surfaces", "status", "runs": {name: {"values", "amplitude",
+    "motions", "status", "interrupted", "section" (list), "impact_velocity" / "impact_side"
+    ({surface: list})}}, "coexistence"}``.  Nothing in the file is imported or executed."""
+    from .io import json_attr, open_h5, reading
 
-    with h5py.File(path, "r") as h:
-        if h.attrs.get("kind") != "sweep":
-            raise InputError(f"{path}: not a sweep file (kind = {h.attrs.get('kind')!r})")
-        out = {"problem": str(h.attrs["problem"]), "param": str(h.attrs["param"]),
-               "params": json.loads(h.attrs["params"]),
-               "state_names": json.loads(h.attrs["state_names"]),
-               "impact_surfaces": json.loads(h.attrs.get("impact_surfaces", "[]")),
-               "coexistence": h["coexistence"][()] if "coexistence" in h else None, "runs": {}}
+    with reading(path), open_h5(path, ("sweep",), newest=SWEEP_FORMAT, what="sweep file") as h:
+        names = _state_names(h, path)
+        ns = len(names)
+        params = json_attr(h, "params", path)
+        if not isinstance(params, dict):
+            raise InputError(f"{path}: damaged contin file (attribute 'params' is not a dict)")
+        out = {"problem": _str_attr(h, "problem", path), "problem_identity": _identity(h, path),
+               "param": _str_attr(h, "param", path), "params": params, "state_names": names,
+               "impact_surfaces": _json_list(h, "impact_surfaces", path, default=[]),
+               "status": _str_attr(h, "status", path, "completed"), "coexistence": None,
+               "runs": {}}
         for k in ("up", "down"):
             if k not in h:
                 continue
+            values = _dataset(h, f"{k}/values", path, (None,))
+            n = len(values)
             g = h[k]
-            n = len(g["values"])
-            series = lambda name: {s: [g[f"{name}/{s}/{i:05d}"][()] for i in range(n)]
-                                   for s in (g[name] if name in g else {})}
+
+            def series(name):
+                if name not in g:
+                    return {}
+                return {s: [_dataset(h, f"{k}/{name}/{s}/{i:05d}", path, (None,))
+                            for i in range(n)] for s in g[name]}
+
+            status = _json_list(g, "status", path, default=[])
+            if status and len(status) != n:
+                raise InputError(f"{path}: damaged contin file ({k}/status has {len(status)} "
+                                 f"entries for {n} values)")
             out["runs"][k] = {
-                "values": g["values"][()], "amplitude": g["amplitude"][()],
-                "motions": json.loads(g.attrs["motions"]),
-                "status": json.loads(g.attrs.get("status", "[]")),
-                "section": [g[f"section/{i:05d}"][()] for i in range(n)],
+                "values": values, "amplitude": _dataset(h, f"{k}/amplitude", path, (n, ns)),
+                "motions": _json_list(g, "motions", path, n),
+                "status": ["completed" if s == "ok" else s for s in status],
+                "interrupted": bool(g.attrs.get("interrupted", False)),
+                "section": [_dataset(h, f"{k}/section/{i:05d}", path, (None, ns))
+                            for i in range(n)],
                 "impact_velocity": series("impact_velocity"),
                 "impact_side": series("impact_side")}
+        if not out["runs"]:
+            raise InputError(f"{path}: damaged contin file (no sweep run 'up' or 'down' in it)")
+        if "coexistence" in h:
+            first = next(iter(out["runs"].values()))
+            out["coexistence"] = _dataset(h, "coexistence", path, (len(first["values"]),),
+                                          dtype=bool)
     return out
 
 

@@ -3,6 +3,7 @@ recomputed), its bad input, the pattern and impact-velocity maps drawn from the 
 and sweep diagrams whose simulated amplitudes sit on the overlaid continuation branch."""
 
 import json
+import shutil
 
 import numpy as np
 import pytest
@@ -60,10 +61,11 @@ def test_scan_cli_bad_input(tmp_path, scan_file):
     r = invoke(*base, "--x", "mu=0:1:2", "--y", "k=1:2:2", "--scheduler", "tcp://127.0.0.1:9",
                "--timeout", "1")
     assert r.exit_code == 2 and "scheduler" in r.output.lower()
-    # the finished file of another scan is refused, naming what differs
-    r = invoke(*SCAN[:-2], "--mode", "rows", "-o", str(scan_file[0]))
-    assert r.exit_code == 2 and "mode" in r.output
-    r = invoke(*SCAN, "--no-lyapunov", "-o", str(scan_file[0]))
+    # the partial file of another scan is refused, naming what differs
+    shutil.copy(scan_file[0], tmp_path / "p.partial.h5")
+    r = invoke(*SCAN[:-2], "--mode", "rows", "-o", str(tmp_path / "p.h5"))
+    assert r.exit_code == 2 and "mode" in r.output and "partial" in r.output
+    r = invoke(*SCAN, "--no-lyapunov", "-o", str(tmp_path / "p.h5"))
     assert r.exit_code == 2 and "classify" in r.output
     # the Lorenz attractor: chaotic with the Lyapunov exponent; without it no such claim
     lz = ["scan", "lorenz", "--x", "r=28:28.5:2", "--y", "sigma=10:10:1", "--t-end", "60",

@@ -4,7 +4,9 @@ resume after an interruption, refusal of a different scan's file, bad input, fai
 the dask path."""
 
 import importlib.util
+import json
 import math
+import os
 import time
 
 import h5py
@@ -15,7 +17,8 @@ import pytest
 import contin
 import contin.scan as scan_mod
 from contin.errors import InputError
-from contin.scan import TYPE_CODES, load_scan, scan
+from contin.io import partial_path
+from contin.scan import SCAN_FORMAT, TYPE_CODES, load_scan, save_scan, scan
 from contin.simulate import simulate
 
 EQ, PO, FAILED = TYPE_CODES["equilibrium"], TYPE_CODES["periodic"], TYPE_CODES["failed"]
@@ -54,7 +57,7 @@ def test_cells_bautin_known_answer(bautin_cells):
             else:
                 assert r.type_code[iy, ix] == EQ and r.n[iy, ix] == 0
                 assert math.isnan(r.period[iy, ix])
-            assert r.status[iy, ix] == "ok" and r.reason[iy, ix] == ""
+            assert r.status[iy, ix] == "completed" and r.reason[iy, ix] == ""
     assert r.impacts.shape == (3, 4, 0) and r.surfaces == []
     assert r.cell(0, 3)["type"] == "periodic" and r.cell(0, 3)["n"] == 1
 
@@ -119,16 +122,18 @@ def _interrupt_after_first(res, i):
 
 @pytest.mark.parametrize("mode,chunk,first", [("cells", 5, 5), ("rows", 1, 4)])
 def test_resume_after_interrupt(tmp_path, monkeypatch, bautin_cells, mode, chunk, first):
-    """An interruption after the first chunk leaves a file with exactly that chunk done; the
-    resumed scan computes only the other cells and ends equal to an uninterrupted run; a third
-    call on the finished file computes nothing."""
+    """An interruption after the first chunk leaves NAME.partial.h5 with exactly that chunk
+    done and no NAME.h5; the resumed scan computes only the other cells, ends equal to an
+    uninterrupted run in NAME.h5 and removes the partial file; a third call on the finished
+    file computes nothing."""
     path = str(tmp_path / "scan.h5")
     ref = bautin_cells if mode == "cells" else scan("bautin", BX, BY, mode=mode, **BKW)
     calls = _counting(monkeypatch)
     with pytest.raises(_Stop):
         scan("bautin", BX, BY, mode=mode, path=path, chunk=chunk,
              callback=_interrupt_after_first, **BKW)
-    part = load_scan(path)
+    assert not os.path.exists(path)
+    part = load_scan(partial_path(path))
     assert part.done.sum() == first and len(calls) == first
     done_cells = {(float(part.x_values[ix]), float(part.y_values[iy]))
                   for iy, ix in zip(*np.nonzero(part.done))}
@@ -137,17 +142,63 @@ def test_resume_after_interrupt(tmp_path, monkeypatch, bautin_cells, mode, chunk
     assert len(calls) == 12 - first
     assert not done_cells & {(float(a), float(b)) for a, b in calls}
     assert res.complete and res.equal(ref) and load_scan(path).equal(ref)
+    assert not os.path.exists(partial_path(path)) and res.path == path
     calls.clear()
     again = scan("bautin", BX, BY, mode=mode, path=path, chunk=chunk, **BKW)
     assert calls == [] and again.equal(ref)
 
 
+@pytest.mark.parametrize("mode,chunk,after,want", [("cells", 5, 1, 1), ("rows", 1, 4, 4),
+                                                   ("rows", 3, 1, 0)])
+def test_stop_request_keeps_the_partial_file(tmp_path, monkeypatch, bautin_cells, mode, chunk,
+                                             after, want):
+    """contin.interrupt.stop_requested() turning True once ``after`` cells ran: the scan
+    returns with interrupted = True and path = NAME.partial.h5 holding the cells done — cells
+    mode (DOPRI5, one by one): the cells before the request; rows mode: the rows of the chunks
+    finished, none of a chunk stopped between its columns (its rows are recomputed whole) —;
+    resuming completes it equal to an uninterrupted run."""
+    import contin.interrupt
+
+    path = str(tmp_path / "scan.h5")
+    ref = bautin_cells if mode == "cells" else scan("bautin", BX, BY, mode=mode, **BKW)
+    calls = _counting(monkeypatch)
+    monkeypatch.setattr(contin.interrupt, "stop_requested", lambda: len(calls) >= after)
+    res = scan("bautin", BX, BY, mode=mode, path=path, chunk=chunk, **BKW)
+    assert res.interrupted and not os.path.exists(path)
+    assert res.done.sum() == want and len(calls) == max(after, chunk if mode == "rows" else 1)
+    if want:
+        assert res.path == partial_path(path) and load_scan(res.path).done.sum() == want
+    else:
+        assert res.path is None and not os.path.exists(partial_path(path))
+    monkeypatch.setattr(contin.interrupt, "stop_requested", lambda: False)
+    done = scan("bautin", BX, BY, mode=mode, path=path, chunk=chunk, **BKW)
+    assert not done.interrupted and done.equal(ref) and load_scan(path).equal(ref)
+    assert not os.path.exists(partial_path(path))
+
+
+def test_batched_stop_between_chunks(tmp_path, monkeypatch):
+    """Batched RK4 cells (one batch per chunk, nothing to poll inside it): the stop comes after
+    the first whole chunk."""
+    import contin.interrupt
+
+    path = str(tmp_path / "scan.h5")
+    calls = _counting(monkeypatch)
+    monkeypatch.setattr(contin.interrupt, "stop_requested", lambda: len(calls) > 0)
+    res = scan("bautin", BX, BY, mode="cells", path=path, chunk=4, method="rk4", dt=0.05, **BKW)
+    assert res.interrupted and res.done.sum() == 4 and len(calls) == 4
+    assert load_scan(partial_path(path)).done.sum() == 4
+
+
 def test_resume_refuses_other_scan(tmp_path):
+    """The partial file of a different scan is refused, naming the first field that differs
+    (the definition fields are each compared); a file of another kind at NAME.h5 is refused."""
     path = str(tmp_path / "scan.h5")
     grid = (("beta1", -0.5, 0.5, 2), ("beta2", 0.5, 1.0, 2))
     kw = dict(t_end=40.0, transient=20.0, x0=[0.01, 0.0], progress=False, path=path)
     scan("bautin", *grid, mode="cells", **kw)
-    with pytest.raises(InputError, match="t_end"):
+    os.replace(path, partial_path(path))       # as if interrupted
+    with pytest.raises(InputError, match="partial.h5 holds an interrupted run of a different "
+                                         "scan.*t_end"):
         scan("bautin", *grid, mode="cells", **dict(kw, t_end=50.0))
     with pytest.raises(InputError, match="mode"):
         scan("bautin", *grid, mode="rows", **kw)
@@ -157,11 +208,118 @@ def test_resume_refuses_other_scan(tmp_path):
         scan("bautin", *grid, mode="cells", **dict(kw, x0=[0.02, 0.0]))
     with pytest.raises(InputError, match="problem"):
         scan("hopf_normal_form", ("mu", -0.5, 0.5, 2), ("a", -1.0, -0.5, 2), mode="cells", **kw)
+    # the same scan: the finished partial file becomes NAME.h5
+    res = scan("bautin", *grid, mode="cells", **kw)
+    assert res.complete and os.path.exists(path) and not os.path.exists(partial_path(path))
     other = str(tmp_path / "other.h5")
     with h5py.File(other, "w") as h:
         h.attrs["kind"] = "trajectory"
-    with pytest.raises(InputError, match="not a scan file"):
+    with pytest.raises(InputError, match="a trajectory file, but a scan file is needed"):
         scan("bautin", *grid, mode="cells", **dict(kw, path=other))
+
+
+def test_finished_file_of_another_scan_replaced_only_on_completion(tmp_path, monkeypatch):
+    """A finished NAME.h5 of a different scan stays as it is while the new scan runs (its work
+    in NAME.partial.h5, also across an interruption) and is replaced when the new one
+    completes."""
+    path = str(tmp_path / "scan.h5")
+    grid = (("beta1", -0.5, 0.5, 2), ("beta2", 0.5, 1.0, 2))
+    kw = dict(transient=20.0, x0=[0.01, 0.0], progress=False, path=path, mode="cells")
+    old = scan("bautin", *grid, t_end=40.0, **kw)
+    with pytest.raises(_Stop):
+        scan("bautin", *grid, t_end=50.0, chunk=2, callback=_interrupt_after_first, **kw)
+    assert load_scan(path).equal(old) and load_scan(path).definition["t_end"] == 40.0
+    assert load_scan(partial_path(path)).done.sum() == 2
+    new = scan("bautin", *grid, t_end=50.0, chunk=2, **kw)
+    assert load_scan(path).definition["t_end"] == 50.0 and load_scan(path).equal(new)
+    assert not os.path.exists(partial_path(path))
+
+
+def test_scan_file_format_and_identity(tmp_path):
+    """A scan file records format_version = SCAN_FORMAT and the problem's identity (JSON data,
+    never code); a format-1 file's status "ok" reads as "completed"."""
+    path = str(tmp_path / "scan.h5")
+    grid = (("beta1", -0.5, 0.5, 2), ("beta2", 0.5, 1.0, 2))
+    scan("bautin", *grid, t_end=40.0, transient=20.0, progress=False, path=path, mode="cells")
+    with h5py.File(path) as h:
+        assert h.attrs["format_version"] == SCAN_FORMAT == 2
+        ident = json.loads(h.attrs["problem_identity"])
+        assert ident["name"] == "bautin" and "problem_source" not in h.attrs
+    with h5py.File(path, "r+") as h:
+        h.attrs["format_version"] = 1
+        del h["status"]
+        h.create_dataset("status", data=np.full((2, 2), "ok", dtype=object),
+                         dtype=h5py.string_dtype())
+    assert (load_scan(path).status == "completed").all()
+
+
+def _damage(path, how, tmp_path):
+    """Make ``path`` (a good scan file) bad in one way; returns the path to read."""
+    if how == "truncated":
+        size = os.path.getsize(path)
+        with open(path, "r+b") as f:
+            f.truncate(size // 2)
+    elif how == "text":
+        path = str(tmp_path / "notes.h5")
+        with open(path, "w") as f:
+            f.write("this is not HDF5\n")
+    elif how == "newer":
+        with h5py.File(path, "r+") as h:
+            h.attrs["format_version"] = SCAN_FORMAT + 1
+    elif how == "no_kind":
+        with h5py.File(path, "r+") as h:
+            del h.attrs["kind"]
+    elif how == "missing":
+        with h5py.File(path, "r+") as h:
+            del h["type_code"]
+    elif how == "shape":
+        with h5py.File(path, "r+") as h:
+            del h["period"]
+            h.create_dataset("period", data=np.zeros((3, 3)))
+    elif how == "definition":
+        with h5py.File(path, "r+") as h:
+            h.attrs["definition"] = "{not json"
+    elif how == "codes":
+        with h5py.File(path, "r+") as h:
+            h["type_code"][0, 0] = 9
+    elif how == "empty":
+        open(path, "w").close()
+    return path
+
+
+@pytest.mark.parametrize("how,match", [
+    ("truncated", "damaged or truncated HDF5"), ("text", "not an HDF5 file"),
+    ("newer", "newer contin"), ("no_kind", "not one contin wrote"),
+    ("missing", "'type_code' is missing"), ("shape", r"'period' has shape \(3, 3\)"),
+    ("definition", "not valid JSON"), ("codes", "type_code"), ("empty", "HDF5")])
+def test_load_scan_damaged_file(tmp_path, how, match):
+    """A damaged, truncated, foreign or newer scan file: one InputError line naming the file,
+    from load_scan and from a scan resuming it."""
+    path = str(tmp_path / "scan.h5")
+    grid = (("beta1", -0.5, 0.5, 2), ("beta2", 0.5, 1.0, 2))
+    kw = dict(t_end=40.0, transient=20.0, progress=False, mode="cells")
+    scan("bautin", *grid, path=path, **kw)
+    bad = _damage(path, how, tmp_path)
+    with pytest.raises(InputError, match=match) as e:
+        load_scan(bad)
+    assert bad in str(e.value) and "\n" not in str(e.value)
+    with pytest.raises(InputError, match=match):
+        scan("bautin", *grid, path=bad, **kw)
+
+
+def test_save_scan_is_atomic(tmp_path, monkeypatch):
+    """A failure while the file is written leaves the old file as it was and no temporary
+    file behind."""
+    path = str(tmp_path / "scan.h5")
+    grid = (("beta1", -0.5, 0.5, 2), ("beta2", 0.5, 1.0, 2))
+    res = scan("bautin", *grid, t_end=40.0, transient=20.0, progress=False, path=path,
+               mode="cells")
+    before = open(path, "rb").read()
+    broken = scan_mod._empty(res.definition, res.x_values, res.y_values, res.surfaces)
+    broken.impacts = object()          # h5py cannot write it
+    with pytest.raises(TypeError):
+        save_scan(broken, path)
+    assert open(path, "rb").read() == before and sorted(os.listdir(tmp_path)) == ["scan.h5"]
 
 
 @pytest.mark.parametrize("x,y,kw,match", [
@@ -179,8 +337,28 @@ def test_resume_refuses_other_scan(tmp_path):
     (("beta1", -1.0, 1.0, 3), ("beta2", 0.0, 1.0, 2), {"chunk": 0}, "chunk"),
     (("beta1", -1.0, 1.0, 3), ("beta2", 0.0, 1.0, 2), {"transient": 50.0}, "transient"),
     (("beta1", -1.0, 1.0, 3), ("beta2", 0.0, 1.0, 2), {"x0": [1.0]}, "components"),
+    (("beta1", -1.0, 1.0, 3), ("beta2", 0.0, 1.0, 2), {"method": "rk4"}, "needs a fixed step"),
+    (("beta1", -1.0, 1.0, 3), ("beta2", 0.0, 1.0, 2), {"method": "rk4", "dt": 0.0}, "dt"),
+    (("beta1", -1.0, 1.0, 3), ("beta2", 0.0, 1.0, 2), {"dt": math.nan}, "dt"),
+    (("beta1", -1.0, 1.0, 3), ("beta2", 0.0, 1.0, 2), {"method": "euler"}, "method"),
+    (("beta1", -1.0, 1.0, 3), ("beta2", 0.0, 1.0, 2), {"rtol": -1.0}, "rtol"),
+    (("beta1", -1.0, 1.0, 3), ("beta2", 0.0, 1.0, 2), {"rtol": math.inf}, "rtol"),
+    (("beta1", -1.0, 1.0, 3), ("beta2", 0.0, 1.0, 2), {"kick": -1e-3}, "kick"),
+    (("beta1", -1.0, 1.0, 3), ("beta2", 0.0, 1.0, 2), {"kick": math.nan}, "kick"),
+    (("beta1", -1.0, 1.0, 3), ("beta2", 0.0, 1.0, 2), {"timeout": 0.0}, "timeout"),
+    (("beta1", -1.0, 1.0, 3), ("beta2", 0.0, 1.0, 2), {"n_workers": 0}, "n_workers"),
+    (("beta1", -1.0, 1.0, 3), ("beta2", 0.0, 1.0, 2), {"direction": "sideways"}, "direction"),
+    (("beta1", -1.0, 1.0, 3), ("beta2", 0.0, 1.0, 2), {"t_end": math.inf}, "t_end"),
+    (("beta1", -1.0, 1.0, 3), ("beta2", 0.0, 1.0, 2), {"transient": -1.0}, "transient"),
+    (("beta1", -1.0, 1.0, 3), ("beta2", 0.0, 1.0, 2), {"x0": {"w": 1.0}}, "unknown state"),
+    (("beta1", -1.0, 1.0, 3), ("beta2", 0.0, 1.0, 2), {"path": "out.txt"}, r"\.h5"),
 ])
-def test_bad_input(x, y, kw, match):
+def test_bad_input(x, y, kw, match, monkeypatch):
+    """Every bad setting is an InputError before any cell runs (no cell marked failed)."""
+    def no_work(*a, **k):
+        raise AssertionError("a cell ran")
+
+    monkeypatch.setattr(scan_mod, "_run_cells", no_work)
     with pytest.raises(InputError, match=match):
         scan("bautin", x, y, **dict(dict(t_end=10.0, progress=False), **kw))
 
@@ -204,7 +382,7 @@ def test_failing_cells_are_marked_and_the_rest_kept(mode, direction):
              t_end=60.0, transient=20.0, x0=[0.1, 0.0], progress=False)
     assert r.complete
     for iy in range(2):
-        assert r.type_code[iy, 0] == EQ and r.status[iy, 0] == "ok"
+        assert r.type_code[iy, 0] == EQ and r.status[iy, 0] == "completed"
         assert r.type_code[iy, 1] == PO and r.n[iy, 1] == 1
         assert r.type_code[iy, 2] == FAILED and r.failed[iy, 2]
         assert r.status[iy, 2] == "diverged" and "diverged" in r.reason[iy, 2]
@@ -299,7 +477,7 @@ def test_simulate_batch_equals_simulate():
     for (p, x0), tb in zip(cells, batch):
         t1 = simulate("hopf_deadband", 60.0, params=p, x0=x0, transient=20.0, **RK4)
         assert tb.status == t1.status and tb.params == t1.params
-        if t1.status != "ok":
+        if t1.status != "completed":
             assert t1.status == "diverged" and tb.message == t1.message
             continue
         np.testing.assert_allclose(tb.x, t1.x, rtol=0, atol=1e-12)

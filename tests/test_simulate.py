@@ -3,14 +3,17 @@ each against a known answer (analytic, published, or an independent scipy integr
 
 import json
 import math
+import os
 
+import h5py
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
 import contin
 from contin.errors import InputError
-from contin.simulate import TRACES, classify, simulate
+from contin.simulate import (SWEEP_FORMAT, TRACES, TRAJECTORY_FORMAT, classify, load_sweeps,
+                             load_trajectory, save_sweeps, save_trajectory, simulate, sweep)
 
 # --- hopf_deadband in numpy, for scipy ----------------------------------------------------------
 
@@ -45,7 +48,7 @@ def deadband_scipy():
 def test_equilibrium_hopf_normal_form():
     """mu = −1 < 0: the Hopf normal form's origin attracts (rate 1): equilibrium."""
     traj = simulate("hopf_normal_form", 20.0, x0=[0.5, 0.0])
-    assert traj.status == "ok"
+    assert traj.status == "completed" and traj.ok
     m = classify(traj)
     assert m.type == "equilibrium" and m.n is None and m.period is None
     assert np.linalg.norm(traj.x_end) < 1e-7
@@ -97,7 +100,7 @@ def test_rk4_matches_dopri5(deadband_run):
     """The seeds' fixed-step RK4 (dt = 0.005) through the walls gives the same impacts."""
     traj = simulate("hopf_deadband", 130.0, params={"mu": 0.4}, x0=[0.3, 0.0], transient=40.0,
                     method="rk4", dt=0.005)
-    assert traj.status == "ok"
+    assert traj.status == "completed"
     a, b = traj.impacts["wall"], deadband_run.impacts["wall"]
     assert len(a.t) == len(b.t)
     np.testing.assert_allclose(a.t, b.t, atol=1e-6)
@@ -173,6 +176,161 @@ def test_input_errors():
         simulate("lorenz", 1.0, x0={"w": 1.0})
     with pytest.raises(InputError, match="dt"):
         simulate("lorenz", 1.0, method="rk4")
+
+
+@pytest.mark.parametrize("kw,match", [
+    ({"method": "rk4", "dt": 0.0}, "dt"), ({"method": "rk4", "dt": -0.1}, "dt"),
+    ({"dt": math.nan}, "dt"), ({"method": "rk4", "dt": math.inf}, "dt"),
+    ({"method": "euler"}, "method"), ({"rtol": 0.0}, "rtol"), ({"rtol": math.nan}, "rtol"),
+    ({"atol": -1.0}, "atol"), ({"max_events": 0}, "max_events"),
+    ({"n_samples": 1}, "n_samples"), ({"max_steps": 0}, "max_steps"),
+    ({"transient": -1.0}, "transient"), ({"transient": math.nan}, "transient"),
+])
+def test_bad_settings(kw, match):
+    """Each bad integration setting is one InputError line, before any integration."""
+    t_end = kw.pop("t_end", 1.0)
+    with pytest.raises(InputError, match=match) as e:
+        simulate("lorenz", t_end, **kw)
+    assert "\n" not in str(e.value)
+
+
+def test_trajectory_file_round_trip(deadband_run, tmp_path):
+    """save_trajectory writes format_version, the problem's identity (data, no problem_source)
+    and the status "completed"; load_trajectory gives the arrays back, checked."""
+    path = str(tmp_path / "traj.h5")
+    m = classify(deadband_run)
+    assert save_trajectory(deadband_run, path, m) == path
+    with h5py.File(path) as h:
+        assert h.attrs["format_version"] == TRAJECTORY_FORMAT == 2
+        assert "problem_source" not in h.attrs
+        assert json.loads(h.attrs["problem_identity"])["name"] == "hopf_deadband"
+    d = load_trajectory(path)
+    assert d["status"] == "completed" and d["motion"] == m.to_dict()
+    assert d["problem_identity"]["name"] == "hopf_deadband"
+    np.testing.assert_array_equal(d["x"], deadband_run.x)
+    np.testing.assert_array_equal(d["impacts"]["wall"]["velocity"],
+                                  deadband_run.impacts["wall"].velocity)
+    assert d["section_points"].shape == (len(d["section_times"]), 2)
+    assert os.listdir(tmp_path) == ["traj.h5"]     # no temporary file left
+
+
+def _break(path, how):
+    if how == "truncated":
+        with open(path, "r+b") as f:
+            f.truncate(os.path.getsize(path) // 2)
+    elif how == "text":
+        with open(path, "w") as f:
+            f.write("x,y\n1,2\n")
+    elif how == "newer":
+        with h5py.File(path, "r+") as h:
+            h.attrs["format_version"] = 99
+    elif how.startswith("del:"):
+        with h5py.File(path, "r+") as h:
+            del h[how[4:]]
+    elif how.startswith("shape:"):
+        with h5py.File(path, "r+") as h:
+            del h[how[6:]]
+            h.create_dataset(how[6:], data=np.zeros((2, 7, 1)))
+    elif how.startswith("attr:"):
+        with h5py.File(path, "r+") as h:
+            del h.attrs[how[5:]]
+
+
+@pytest.mark.parametrize("how,match", [
+    ("truncated", "truncated"), ("text", "not an HDF5 file"), ("newer", "newer contin"),
+    ("del:x", "'x' is missing"), ("shape:x_end", "'x_end' has shape"),
+    ("del:impacts/wall/velocity", "impacts/wall/velocity"), ("attr:state_names", "state_names"),
+])
+def test_load_trajectory_damaged(deadband_run, tmp_path, how, match):
+    """A damaged trajectory file: one InputError line naming the file."""
+    path = str(tmp_path / "traj.h5")
+    save_trajectory(deadband_run, path)
+    _break(path, how)
+    with pytest.raises(InputError, match=match) as e:
+        load_trajectory(path)
+    assert path in str(e.value) and "\n" not in str(e.value)
+
+
+def test_load_trajectory_other_kind(tmp_path):
+    """A sweep or scan file given where a trajectory is read: named as what it is."""
+    path = str(tmp_path / "s.h5")
+    sw = sweep("bautin", "beta1", [-0.5, 0.2], 20.0, x0=[0.01, 0.0])
+    save_sweeps(path, contin.load_problem("bautin"), {"up": sw})
+    with pytest.raises(InputError, match="a sweep file, but a trajectory file is needed"):
+        load_trajectory(path)
+
+
+@pytest.fixture(scope="module")
+def small_sweep():
+    return sweep("bautin", "beta1", [-0.5, -0.1, 0.2], 60.0, transient=30.0, x0=[0.5, 0.0])
+
+
+def test_sweep_file_round_trip_and_damage(small_sweep, tmp_path):
+    """save_sweeps: format_version, identity, status "completed"; load_sweeps reads it back;
+    truncated, text, newer, misshapen or inconsistent files are one InputError line."""
+    prob = contin.load_problem("bautin")
+    path = str(tmp_path / "sw.h5")
+    save_sweeps(path, prob, {"up": small_sweep})
+    d = load_sweeps(path)
+    assert d["status"] == "completed" and d["runs"]["up"]["status"] == ["completed"] * 3
+    assert d["problem_identity"]["name"] == "bautin"
+    with h5py.File(path) as h:
+        assert h.attrs["format_version"] == SWEEP_FORMAT == 2
+    for how, match in [("truncated", "truncated"), ("text", "not an HDF5 file"),
+                       ("newer", "newer contin"), ("shape:up/amplitude", "'up/amplitude'"),
+                       ("del:up/section/00001", "up/section/00001"),
+                       ("del:up", "no sweep run")]:
+        save_sweeps(path, prob, {"up": small_sweep})
+        _break(path, how)
+        with pytest.raises(InputError, match=match) as e:
+            load_sweeps(path)
+        assert path in str(e.value) and "\n" not in str(e.value), how
+    save_sweeps(path, prob, {"up": small_sweep})
+    with h5py.File(path, "r+") as h:
+        h["up"].attrs["motions"] = json.dumps([{"type": "periodic"}])
+    with pytest.raises(InputError, match="motions"):
+        load_sweeps(path)
+
+
+def test_sweep_stops_on_request(monkeypatch):
+    """contin.interrupt.stop_requested() polled between values: the sweep returns the values
+    done, interrupted = True; the file written from it says "interrupted"."""
+    import contin.interrupt
+    import contin.simulate as sim
+
+    n = []
+    real = sim.simulate
+
+    def counted(*a, **k):
+        n.append(1)
+        return real(*a, **k)
+
+    monkeypatch.setattr(sim, "simulate", counted)
+    monkeypatch.setattr(contin.interrupt, "stop_requested", lambda: len(n) >= 2)
+    sw = sweep("bautin", "beta1", [-0.5, -0.1, 0.2, 0.4], 20.0, x0=[0.5, 0.0])
+    assert sw.interrupted and len(n) == 2 and list(sw.values) == [-0.5, -0.1]
+    assert len(sw.motions) == len(sw.status) == sw.amplitude.shape[0] == 2
+
+
+@pytest.mark.parametrize("kw,match", [
+    ({"kick": -1.0}, "kick"), ({"kick": math.nan}, "kick"), ({"t_end": 0.0}, "t_end"),
+    ({"transient": 30.0}, "transient"), ({"method": "rk4"}, "fixed step"),
+    ({"dt": math.inf}, "dt"), ({"x0": [1.0]}, "components"), ({"values": [0.0, math.nan]},
+                                                              "finite"),
+    ({"params": {"beta1": 1.0}}, "varies"), ({"x0": {"q": 1.0}}, "unknown state"),
+])
+def test_sweep_bad_input(monkeypatch, kw, match):
+    """Sweep settings are checked before the first value runs."""
+    import contin.simulate as sim
+
+    def no_run(*a, **k):
+        raise AssertionError("a value ran")
+
+    monkeypatch.setattr(sim, "simulate", no_run)
+    args = dict(values=[-0.5, 0.2], t_end=20.0)
+    args.update(kw)
+    with pytest.raises(InputError, match=match):
+        sweep("bautin", "beta1", args.pop("values"), args.pop("t_end"), **args)
 
 
 def test_motion_label_hook(deadband_run):
