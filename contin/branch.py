@@ -163,6 +163,9 @@ class Branch:
         """The special point with this label (e.g. ``"H1"``), for restarts."""
         for sp in self.special_points:
             if sp.label.lower() == str(label).lower():
+                if self._problem is None and (self.identity.get("kind") == "builtin"
+                                              or self._given is not None):
+                    _ = self.problem  # attach it (a user's problem only when given)
                 return sp
         where = f" of {self.file}" if self.file else ""
         raise InputError(f"no special point labelled {label!r} on this branch{where}; its labels "

@@ -37,21 +37,50 @@ def _enable_cache() -> None:
         _err(f"warning: persistent compilation cache disabled ({e})")
 
 
+def _fail(message: str, code: int, status: str, as_json: bool) -> None:
+    """Report a failure: the message on stderr, and with ``--json`` one object on stdout."""
+    _err(message)
+    if as_json:
+        print(json.dumps({"status": status, "message": message, "exit_code": code}))
+
+
+def exit_code_for(status: str) -> int:
+    """The exit status of a finished run (design.md contract 5)."""
+    from .continuation import FAILED
+
+    if status == "interrupted":
+        from .interrupt import exit_code
+
+        return exit_code()
+    return 1 if status in FAILED else 0
+
+
 def _guard(fn):
-    """Map contin's errors to exit statuses and clear messages."""
+    """Map contin's errors to exit statuses and one-line messages (and, with ``--json``, one
+    JSON object on stdout); SIGINT/SIGTERM ask the command to stop at its next step."""
 
     @functools.wraps(fn)
     def wrapper(*args, **kwargs):
-        from .errors import ContinError
+        from .errors import ContinError, InputError
+        from .interrupt import exit_code, handling_signals, stop_requested
 
+        as_json = bool(kwargs.get("as_json"))
         try:
-            return fn(*args, **kwargs)
+            with handling_signals():
+                out = fn(*args, **kwargs)
+                if stop_requested():  # the command kept its work and said where
+                    raise typer.Exit(exit_code())
+                return out
         except ContinError as e:
-            _err(str(e))
+            status = "input_error" if isinstance(e, InputError) else getattr(e, "status",
+                                                                            "newton_failed")
+            _fail(str(e), e.exit_code, status, as_json)
             raise typer.Exit(e.exit_code)
         except KeyboardInterrupt:
-            _err("interrupted")
-            raise typer.Exit(130)
+            code = exit_code()
+            _fail("interrupted; nothing was lost that had been written", code, "interrupted",
+                  as_json)
+            raise typer.Exit(code)
 
     return wrapper
 
@@ -117,11 +146,29 @@ def _settings(ds, ds_max, ds_min, max_steps, direction):
     return Settings(**kw)
 
 
-def _load_start(spec: str):
+def _load_start(spec: str, problem=None, trust: bool = False):
+    """The special point ``FILE:LABEL``, with its problem resolved by the trust model: a built-in
+    name from ``problems/``, a user's problem only from ``--problem`` (SHA-256 checked)."""
     from .branch import load, parse_file_label
 
     file, label = parse_file_label(spec)
-    return load(file).point(label)
+    sp = load(file, problem=problem, trust_changed_problem=trust).point(label)
+    sp.resolved_problem()
+    return sp
+
+
+#: the options every FILE:LABEL command takes (design.md: trust model)
+_PROBLEM_OPTION = typer.Option(None, "--problem", help="the problem file (or module:attr) a "
+                               "branch of a user's problem was computed with; contin never "
+                               "loads code named in a file")
+_TRUST_OPTION = typer.Option(False, "--trust-changed-problem", help="accept --problem although "
+                             "its source's SHA-256 differs from the one the file recorded")
+
+
+def _check_out(out, extensions=(".h5",), option="-o"):
+    from .io import check_output
+
+    return check_output(out, extensions, option=option) if out else None
 
 
 def _hopf_rows(branch):
@@ -151,6 +198,7 @@ def _summary(branch, file):
                     f"({len(branch)} points, {branch.status})")
     for col in ("label", branch.param, "x", "data"):
         t.add_column(col)
+    t.caption = f"status {branch.status}: {branch.message}"
     for sp in branch.special_points:
         data = ", ".join(f"{k}={v:.6g}" if isinstance(v, float) else f"{k}={v}"
                          for k, v in sp.data.items() if k != "c1")
@@ -161,16 +209,26 @@ def _summary(branch, file):
         console.print(f"branch written to {file}")
 
 
-def _finish(branch, out, as_json):
-    if out:
-        branch.save(out)
+def _finish(branch, as_json):
+    """Print a finished run (table or JSON), say what was kept, and exit by its status."""
+    from .continuation import FAILED
+
+    file = branch.file
     if as_json:
-        print(json.dumps(branch.to_dict(out)))
+        obj = branch.to_dict(file)
+        obj["exit_code"] = exit_code_for(branch.status)
+        print(json.dumps(obj))
     else:
-        _summary(branch, out)
-    if branch.status == "failed":
-        _err(f"the branch ended early: {branch.message}" + (
-            f" (the {len(branch)} points computed are in {out})" if out else ""))
+        _summary(branch, file)
+    if branch.status == "interrupted":
+        _err(f"interrupted: the {len(branch)} points computed are in {file}; run the same "
+             "command with --resume to go on" if file else
+             f"interrupted after {len(branch)} points (nothing written: no -o)")
+        raise typer.Exit(exit_code_for("interrupted"))
+    if branch.status in FAILED:
+        _err(f"the branch ended early ({branch.status}): {branch.message}" + (
+            f" (the {len(branch)} points computed are in {file}; --resume goes on from the "
+            "last one)" if file else ""))
         raise typer.Exit(1)
 
 
@@ -189,14 +247,18 @@ def eq_cmd(
     ds: Optional[float] = typer.Option(None, "--ds", help="initial arclength step"),
     ds_max: Optional[float] = typer.Option(None, "--ds-max"),
     ds_min: Optional[float] = typer.Option(None, "--ds-min"),
-    max_steps: Optional[int] = typer.Option(None, "--max-steps"),
+    max_steps: Optional[int] = typer.Option(None, "--max-steps", min=1),
     direction: Optional[int] = typer.Option(None, "--direction", help="+1 or -1"),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="no progress display"),
-    resume: bool = typer.Option(False, "--resume", help="continue the partial branch in the -o "
-                                "file (an interrupted or failed run) from its last point"),
+    resume: bool = typer.Option(False, "--resume", help="continue the run in the -o file "
+                                "(NAME.partial.h5 of an interrupted run, or a branch that "
+                                "failed or hit --max-steps) from its last point"),
+    trust: bool = _TRUST_OPTION,
 ):
-    """Continue an equilibrium branch; detect and locate LP, H (with l1) and BP. The branch file
-    is written as the branch grows; --resume continues an interrupted run."""
+    """Continue an equilibrium branch; detect and locate LP, H (with l1) and BP. While it runs
+    the branch is in NAME.partial.h5 (renamed to NAME.h5 when it ends); --resume continues an
+    interrupted run."""
+    _check_out(out)
     _enable_cache()
     from .equilibria import equilibria
     from .problem import load_problem
@@ -207,21 +269,27 @@ def eq_cmd(
         prob.check_param(k)
     prob = prob.with_params(**sets)
     prob.check_param(param)
-    start = _load_start(start_from) if start_from else None
+    start = _load_start(start_from, prob, trust) if start_from else None
     if start is not None and sets:
         start.params = {**start.params, **sets}
     x = _parse_floats(x0, "--x0")
     settings = _settings(ds, ds_max, ds_min, max_steps, direction)
-    if resume and not (out and os.path.exists(out)):
+    old = None
+    if resume:
+        from .branch import resumable
         from .errors import InputError
 
-        raise InputError("--resume needs -o FILE naming the partial branch file to continue")
-    p0 = start.params.get(param, prob.params[param]) if start is not None else prob.params[param]
+        if not out:
+            raise InputError("--resume needs -o FILE naming the branch file to continue "
+                             "(its NAME.partial.h5 is found from it)")
+        old = resumable(out, "equilibria", prob.name, param, problem=prob)
+    p0 = (float(old.values[-1]) if old is not None else
+          start.params.get(param, prob.params[param]) if start is not None else prob.params[param])
     prog, on_point = _progress(quiet or as_json, param, p0, stop)
     with prog:
         branch = equilibria(prob, param, stop, start=start, settings=settings, x0=x,
-                            on_point=on_point, checkpoint=out, resume=out if resume else None)
-    _finish(branch, out, as_json)
+                            on_point=on_point, output=out, resume=old)
+    _finish(branch, as_json)
 
 
 def _shooting(segments, steps, method, linear, amplitude, max_period):
@@ -243,8 +311,9 @@ def po_cmd(
                                         "(default: that of the saved branch)"),
     out: Optional[str] = typer.Option(None, "-o", "--output", help="branch file (.h5)"),
     as_json: bool = typer.Option(False, "--json", help="print one JSON object on stdout"),
-    segments: Optional[int] = typer.Option(None, "--segments", help="shooting segments"),
-    steps: Optional[int] = typer.Option(None, "--steps", help="integration steps per period"),
+    segments: Optional[int] = typer.Option(None, "--segments", min=1, help="shooting segments"),
+    steps: Optional[int] = typer.Option(None, "--steps", min=4, help="integration steps per "
+                                        "period"),
     method: Optional[str] = typer.Option(None, "--method", help="rk4 or dopri5"),
     linear: Optional[str] = typer.Option(None, "--linear", help="dense, gmres or auto"),
     amplitude: Optional[float] = typer.Option(None, "--initial-amplitude", help="the first "
@@ -254,47 +323,78 @@ def po_cmd(
                                                "exceeds this multiple of the first one"),
     direction: Optional[int] = typer.Option(None, "--direction", help="+1/-1: side of a "
                                             "pitchfork (BPC) branch"),
-    store_orbits: int = typer.Option(8, "--store-orbits", help="orbits kept for plots"),
+    store_orbits: int = typer.Option(8, "--store-orbits", min=0, help="orbits kept for plots"),
     window: Optional[str] = typer.Option(None, "--window", help="LO,HI: the branch also ends "
                                          "where the parameter leaves this interval (default: "
                                          "the start-stop interval widened by its length)"),
     ds: Optional[float] = typer.Option(None, "--ds"),
     ds_max: Optional[float] = typer.Option(None, "--ds-max"),
     ds_min: Optional[float] = typer.Option(None, "--ds-min"),
-    max_steps: Optional[int] = typer.Option(None, "--max-steps"),
+    max_steps: Optional[int] = typer.Option(None, "--max-steps", min=1),
     quiet: bool = typer.Option(False, "--quiet", "-q"),
+    resume: bool = typer.Option(False, "--resume", help="continue the run in the -o file "
+                                "(NAME.partial.h5 of an interrupted run, or a branch that "
+                                "failed or hit --max-steps) from its last orbit"),
+    problem: Optional[str] = _PROBLEM_OPTION,
+    trust: bool = _TRUST_OPTION,
 ):
     """Continue periodic orbits from a Hopf point, or switch at PD / BPC; detect LPC, PD, NS,
-    BPC and GR (grazing of a switching surface)."""
+    BPC and GR (grazing of a switching surface). FILE:LABEL may be given as - with --resume."""
+    _check_out(out)
     _enable_cache()
     from .cycles import cycles
+    from .errors import InputError
 
-    sp = _load_start(start_from)
     settings = _settings(ds, ds_max, ds_min, max_steps, direction)
+    win = _parse_floats(window, "--window")
+    if win is not None and (len(win) != 2 or not win[0] < win[1]):
+        raise InputError(f"--window {window!r}: expected LO,HI with LO < HI")
+    if resume:
+        from .branch import load
+        from .io import partial_path
+
+        if not out:
+            raise InputError("--resume needs -o FILE naming the branch file to continue")
+        path = partial_path(out) if os.path.exists(partial_path(out)) else out
+        if not os.path.exists(path):
+            raise InputError(f"nothing to resume: neither {partial_path(out)} nor {out} exists")
+        old = load(path, problem=problem, trust_changed_problem=trust)
+        given = {k: v for k, v in dict(ds=ds, ds_max=ds_max, ds_min=ds_min,
+                                       max_steps=max_steps).items() if v is not None}
+        prog, on_point = _progress(quiet or as_json, old.param, float(old.values[-1]), stop)
+        with prog:
+            branch = cycles(None, stop, given or None, resume=old, store_orbits=store_orbits,
+                            on_point=on_point, output=out)
+        _finish(branch, as_json)
+        return
+    sp = _load_start(start_from, problem, trust)
     sh = _shooting(segments, steps, method, linear, amplitude, max_period)
     p = param or sp.param
     prog, on_point = _progress(quiet or as_json, p, sp.params.get(p, 0.0), stop)
-    win = _parse_floats(window, "--window")
-    if win is not None and (len(win) != 2 or not win[0] < win[1]):
-        from .errors import InputError
-
-        raise InputError(f"--window {window!r}: expected LO,HI with LO < HI")
     with prog:
         branch = cycles(sp, stop, settings, param=param, shooting=sh, store_orbits=store_orbits,
-                        on_point=on_point, checkpoint=out, window=tuple(win) if win else None)
-    _finish(branch, out, as_json)
+                        on_point=on_point, output=out, window=tuple(win) if win else None)
+    _finish(branch, as_json)
 
 
-def _curve_cmd(kind, start_from, param, stop, log, out, as_json, ds, ds_max, max_steps, quiet):
+def _curve_cmd(kind, start_from, param, stop, log, out, as_json, ds, ds_max, max_steps, quiet,
+               resume, problem, trust):
     from . import codim2
+    from .errors import InputError
 
-    sp = _load_start(start_from)
     settings = _settings(ds, ds_max, None, max_steps, None)
     fn = {"hopf": codim2.hopf_curve, "fold": codim2.fold_curve, "lpc": codim2.lpc_curve}[kind]
-    v0 = sp.params.get(param, 0.0) if sp.problem is None or param in sp.params else 0.0
-    prog, on_point = _progress(True, param, v0, stop)
-    branch = fn(sp, param, stop, settings, log=log)
-    _finish(branch, out, as_json)
+    if resume:
+        if not out:
+            raise InputError("--resume needs -o FILE naming the curve file to continue")
+        given = {k: v for k, v in dict(ds=ds, ds_max=ds_max, max_steps=max_steps).items()
+                 if v is not None}
+        branch = fn(None, param, stop, given or None, output=out, resume=out, problem=problem,
+                    trust_changed_problem=trust)
+    else:
+        sp = _load_start(start_from, problem, trust)
+        branch = fn(sp, param, stop, settings, log=log, output=out)
+    _finish(branch, as_json)
 
 
 def _curve_options(kind: str, what: str):
@@ -308,11 +408,17 @@ def _curve_options(kind: str, what: str):
         as_json: bool = typer.Option(False, "--json"),
         ds: Optional[float] = typer.Option(None, "--ds"),
         ds_max: Optional[float] = typer.Option(None, "--ds-max"),
-        max_steps: Optional[int] = typer.Option(None, "--max-steps"),
+        max_steps: Optional[int] = typer.Option(None, "--max-steps", min=1),
         quiet: bool = typer.Option(False, "--quiet", "-q"),
+        resume: bool = typer.Option(False, "--resume", help="continue the curve in the -o file "
+                                    "(interrupted, failed or at --max-steps) towards --stop"),
+        problem: Optional[str] = _PROBLEM_OPTION,
+        trust: bool = _TRUST_OPTION,
     ):
+        _check_out(out)
         _enable_cache()
-        _curve_cmd(kind, start_from, param, stop, log, out, as_json, ds, ds_max, max_steps, quiet)
+        _curve_cmd(kind, start_from, param, stop, log, out, as_json, ds, ds_max, max_steps, quiet,
+                   resume, problem, trust)
 
     return command
 
@@ -364,6 +470,10 @@ def hopf_type_cmd(
     from .plot import plot_curves
     from .problem import load_problem
 
+    from .io import check_prefix
+
+    if prefix:
+        check_prefix(prefix)
     prob = load_problem(problem)
     prob = prob.with_params(**_parse_sets(set_))
     name, lo, hi = _parse_over(over)
@@ -373,7 +483,11 @@ def hopf_type_cmd(
         from .errors import InputError
 
         raise InputError(f"--over must name a parameter other than {param!r}")
+    for v in (lo, hi):
+        prob.check_value(name, v, "--over")
+    prob.check_value(param, stop, "--stop")
     prefix = prefix or f"{prob.name}_{name}"
+    check_prefix(prefix)
     eq = equilibria(prob, param, stop)
     hs = eq.special("H")
     if not hs:
@@ -458,14 +572,19 @@ def plot_cmd(
     at: Optional[str] = typer.Option(None, "--at", help="with --phase: parameter values "
                                      "(comma-separated; default: the special points)"),
     maps: str = typer.Option("both", "--maps", help="scan files: patterns, impacts or both"),
+    problem: Optional[str] = _PROBLEM_OPTION,
+    trust: bool = _TRUST_OPTION,
 ):
     """Draw a bifurcation diagram (stable solid, unstable dashed, special points labelled), or
     with --phase the phase portraits of orbits of a cycle branch.  A scan file gives its
     pattern and maximum-impact-velocity maps; a sweep file its diagram (amplitude, section
     points, impact velocities), with any branch files after it overlaid."""
     from .branch import load
+    from .io import FIGURE_EXTENSIONS, check_output
     from .plot import plot_branch, plot_phase
 
+    if out:
+        check_output(out, FIGURE_EXTENSIONS, what="figure")
     kind = _file_kind(files[0])
     if kind == "scan":
         from .plot_scan import plot_scan
@@ -489,12 +608,15 @@ def plot_cmd(
         return
     branches = [load(f) for f in files]
     out = out or os.path.splitext(files[0])[0] + (".phase.png" if phase else ".png")
+    check_output(out, FIGURE_EXTENSIONS, what="figure")
     if phase:
         xy = [s.strip() for s in phase.split(",")]
         if len(xy) != 2:
             from .errors import InputError
 
             raise InputError(f"--phase takes two states X,Y, got {phase!r}")
+        if problem is not None or trust:
+            branches[0] = load(files[0], problem=problem, trust_changed_problem=trust)
         plot_phase(branches[0], xy[0], xy[1], at=_parse_floats(at, "--at") if at else None,
                    path=out)
     else:
@@ -502,18 +624,12 @@ def plot_cmd(
     print(f"figure written to {out}", file=sys.stderr)
 
 
-def _file_kind(path: str) -> str | None:
-    """The ``kind`` attribute of a contin HDF5 file (None if it has none)."""
-    import h5py
+def _file_kind(path: str) -> str:
+    """The ``kind`` of a contin HDF5 file, after the checks of :func:`contin.io.open_h5`."""
+    from .io import _attr, open_h5
 
-    from .errors import InputError
-
-    try:
-        with h5py.File(path, "r") as h:
-            k = h.attrs.get("kind")
-    except OSError as e:
-        raise InputError(f"{path}: not a readable HDF5 file ({e})") from None
-    return None if k is None else str(k)
+    with open_h5(path) as f:
+        return str(_attr(f, "kind"))
 
 
 @app.command("analyze")
@@ -538,17 +654,23 @@ def analyze_cmd(
     from .plot import plot_branch
     from .problem import load_problem
 
+    from .io import check_prefix
+
+    if prefix:
+        check_prefix(prefix)
     prob = load_problem(problem)
     sets = _parse_sets(set_)
     prob = prob.with_params(**sets)
     prob.check_param(param)
+    prob.check_value(param, stop, "--stop")
     prefix = prefix or prob.name
+    check_prefix(prefix)
     file, fig = f"{prefix}_eq.h5", f"{prefix}_eq.png"
     v0 = prob.params[param]
     prog, on_point = _progress(quiet or as_json, param, v0, stop)
     with prog:
-        branch = equilibria(prob, param, stop, on_point=on_point, checkpoint=file)
-    branch.save(file)
+        branch = equilibria(prob, param, stop, on_point=on_point, output=file)
+    _stop_if_interrupted(branch, "analyze")
     rows = _hopf_rows(branch)
     cycle_files, branches = [], [branch]
     lo, hi = min(v0, stop), max(v0, stop)
@@ -564,9 +686,9 @@ def analyze_cmd(
         cfile = f"{prefix}_po_{h.label}.h5"
         prog, on_point = _progress(quiet or as_json, param, h.params[param], target)
         with prog:
-            po = cycles(h, target, store_orbits=8, on_point=on_point, checkpoint=cfile,
+            po = cycles(h, target, store_orbits=8, on_point=on_point, output=cfile,
                         window=(lo, hi))
-        po.save(cfile)
+        _stop_if_interrupted(po, "analyze")
         cycle_files.append(cfile)
         branches.append(po)
         r["cycles_file"] = cfile
@@ -583,7 +705,7 @@ def analyze_cmd(
             r["type"] = start["hopf_type"]
             r["type_from"] = start.get("hopf_type_from")
     plot_branch(branches, fig, title=f"{prob.name}: hunting analysis in {param}")
-    failed = [b for b in branches if b.status == "failed"]
+    failed = [b for b in branches if b.status in ("newton_failed", "diverged")]
     if as_json:
         from .branch import _jsonable
 
@@ -597,6 +719,14 @@ def analyze_cmd(
     if failed:
         _err("a branch ended early: " + "; ".join(b.message for b in failed))
         raise typer.Exit(1)
+
+
+def _stop_if_interrupted(branch, what: str) -> None:
+    """A workflow interrupted inside one of its runs: say what was kept, exit 130/143."""
+    if branch.status == "interrupted":
+        _err(f"{what} interrupted: the {len(branch)} points computed are in {branch.file}; "
+             "contin eq/po --resume -o FILE goes on from there")
+        raise typer.Exit(exit_code_for("interrupted"))
 
 
 def _print_analysis(prob, param, stop, branch, rows, file, cycle_files, fig):
@@ -663,21 +793,35 @@ def simulate_cmd(
 ):
     """Simulate a trajectory through the switching surfaces; classify the motion after the
     transient (equilibrium, periodic n with impacts per surface and the problem's n-p-q label,
-    or unidentified with a quasi-periodic / chaotic hint)."""
+    or unidentified with a quasi-periodic / chaotic hint).  Exit status 1 when the trajectory
+    diverged (the reason on stderr).  The integration is one long compiled call that cannot
+    stop half-way: Ctrl-C (or SIGTERM) aborts it at once, exit 130 (143), and there is nothing
+    partial to keep — the trajectory file is written only when the run is done."""
+    from .interrupt import abort_at_once
+    from .io import check_output
+
+    if out:
+        check_output(out, (".h5",), what="trajectory")
     _enable_cache()
     from .problem import load_problem
-    from .simulate import classify, save_trajectory, simulate
+    from .simulate import (_initial_state, check_settings, check_times, classify,
+                           save_trajectory, simulate)
 
+    check_times(t_end, transient)
+    check_settings(method, dt, rtol)
     prob = load_problem(problem)
     params = _parse_sets(set_)
     start = _parse_x0(x0)
+    _initial_state(prob.with_params(**params) if params else prob, start)
+    abort_at_once()
     traj = simulate(prob, t_end, params=params, x0=start, transient=transient, method=method,
                     dt=dt, rtol=rtol)
     motion = classify(traj)
     if out:
         save_trajectory(traj, out, motion)
+    code = exit_code_for(traj.status)
     summary = {"kind": "trajectory", "problem": prob.name, "params": traj.params,
-               "status": traj.status, "message": traj.message, "file": out,
+               "status": traj.status, "message": traj.message, "exit_code": code, "file": out,
                "motion": motion.to_dict(),
                "impact_velocity_max": {k: (float(np.max(v.velocity)) if len(v.velocity) else None)
                                        for k, v in traj.impacts.items()}}
@@ -685,7 +829,7 @@ def simulate_cmd(
         from .branch import _jsonable
 
         print(json.dumps(_jsonable(summary)))
-    else:
+    elif traj.status != "diverged":
         m = summary["motion"]
         console = _console()
         console.print(f"{prob.name}: {m['type']}"
@@ -695,40 +839,59 @@ def simulate_cmd(
         if m.get("impacts"):
             console.print("impacts per n periods: " + ", ".join(f"{k} {v}" for k, v in
                                                                 m["impacts"].items()))
-        console.print(f"status {traj.status}: {traj.message}" + (f"; file {out}" if out else ""))
-    if traj.status != "ok":
-        raise typer.Exit(1)
+        console.print(f"status {traj.status}" + (f"; file {out}" if out else ""))
+    if not traj.ok:
+        _err(f"{prob.name}: {traj.status}: {traj.message}"
+             + (f" (the trajectory up to there is in {out})" if out else ""))
+    if code:
+        raise typer.Exit(code)
 
 
 def _parse_x0(text: Optional[str]):
-    """``--x0``: n comma-separated numbers, or NAME=VALUE,... over the problem's x0."""
+    """``--x0``: n comma-separated numbers, or NAME=VALUE,... over the problem's x0 (finite
+    numbers; the count and the names are checked against the problem)."""
     from .errors import InputError
 
-    if not text:
+    if text is None:
         return None
+    if not text.strip():
+        raise InputError("--x0 '': give n comma-separated numbers or NAME=VALUE,...")
     if "=" not in text:
         return _parse_floats(text, "--x0")
     start = {}
     for item in text.split(","):
-        k, _, v = item.partition("=")
+        k, eq, v = item.partition("=")
+        if not eq or not k.strip():
+            raise InputError(f"--x0 {text!r}: give n numbers or NAME=VALUE pairs (not both); "
+                             f"{item!r} is not NAME=VALUE")
         try:
-            start[k.strip()] = float(v)
+            val = float(v)
         except ValueError:
             raise InputError(f"--x0 {item!r}: {v!r} is not a number") from None
+        if not math.isfinite(val):
+            raise InputError(f"--x0 {item!r}: the initial state must be finite")
+        start[k.strip()] = val
     return start
 
 
 def _parse_range(text: str, what: str):
-    """``NAME=LO:HI:COUNT`` -> (name, values)."""
+    """``NAME=LO:HI:COUNT`` -> (name, values); LO, HI finite, COUNT a whole number >= 1."""
     from .errors import InputError
 
-    name, _, rng = text.partition("=")
+    name, eq, rng = text.partition("=")
     parts = rng.split(":")
+    form = f"{what} {text!r}: expected NAME=LO:HI:COUNT, e.g. v=70:170:101"
+    if not eq or not name.strip() or len(parts) != 3:
+        raise InputError(form)
     try:
-        lo, hi, count = float(parts[0]), float(parts[1]), int(parts[2])
-    except (ValueError, IndexError):
-        raise InputError(f"{what} {text!r}: expected NAME=LO:HI:COUNT, e.g. v=70:170:101") \
-            from None
+        lo, hi = float(parts[0]), float(parts[1])
+    except ValueError:
+        raise InputError(form) from None
+    try:
+        count = int(parts[2])
+    except ValueError:
+        raise InputError(f"{what} {text!r}: COUNT must be a whole number, got "
+                         f"{parts[2]!r}") from None
     if count < 1 or not (math.isfinite(lo) and math.isfinite(hi)):
         raise InputError(f"{what} {text!r}: COUNT must be >= 1 and LO, HI finite")
     if count > 1 and hi <= lo:
@@ -757,30 +920,55 @@ def sweep_cmd(
     as_json: bool = typer.Option(False, "--json", help="print one JSON object on stdout"),
 ):
     """A bifurcation diagram by simulation: each value started from the previous final state
-    (the seed's speed sweeps), the motion classified at each value."""
-    _enable_cache()
-    from .problem import load_problem
-    from .simulate import coexistence, save_sweeps, sweep
+    (the seed's speed sweeps), the motion classified at each value.  Ctrl-C (SIGTERM) stops
+    after the value being simulated: the values done are written to NAME.partial.h5 (status
+    "interrupted"; sweeps do not resume, run the command again to redo them), exit 130 (143)."""
+    import contextlib
 
-    prob = load_problem(problem)
-    name, values = _parse_range(over, "--over")
-    prob.check_param(name)
-    params = _parse_sets(set_)
-    start = _parse_x0(x0)
-    opts = dict(method=method, dt=dt)
-    up = sweep(prob, name, values, t_end, transient=transient, x0=start, params=params,
-               kick=kick, **opts)
-    runs = {"up": up}
-    if both:
-        runs["down"] = sweep(prob, name, values[::-1], t_end, transient=transient,
-                             x0=up.x_end, params=params, kick=kick, **opts)
-    flags = coexistence(up, runs["down"]) if both else None
+    from .io import OutputLock, check_output, partial_path, remove_quietly
+
     if out:
-        save_sweeps(out, prob, runs, flags)
-    summary = {"kind": "sweep", "problem": prob.name, "param": name, "file": out,
-               **{k: r.summary() for k, r in runs.items()}}
+        check_output(out, (".h5",), what="sweep")
+    with OutputLock(out) if out else contextlib.nullcontext():
+        _enable_cache()
+        from .problem import load_problem
+        from .simulate import check_settings, check_times, coexistence, save_sweeps, sweep
+
+        check_times(t_end, transient, "sweep: ")
+        check_settings(method, dt, who="sweep: ")
+        prob = load_problem(problem)
+        name, values = _parse_range(over, "--over")
+        prob.check_param(name)
+        params = _parse_sets(set_)
+        start = _parse_x0(x0)
+        opts = dict(method=method, dt=dt)
+        up = sweep(prob, name, values, t_end, transient=transient, x0=start, params=params,
+                   kick=kick, **opts)
+        runs = {"up": up}
+        if both and not up.interrupted:
+            runs["down"] = sweep(prob, name, values[::-1], t_end, transient=transient,
+                                 x0=up.x_end, params=params, kick=kick, **opts)
+        stopped = any(r.interrupted for r in runs.values())
+        flags = coexistence(up, runs["down"]) if both and not stopped else None
+        written = None
+        if out and not stopped:
+            written = save_sweeps(out, prob, runs, flags)
+            remove_quietly(partial_path(out))    # an earlier interrupted sweep's values
+        elif out and any(len(r.values) for r in runs.values()):
+            written = save_sweeps(partial_path(out), prob, runs, flags)
+    status = "interrupted" if stopped else "completed"
+    summary = {"kind": "sweep", "problem": prob.name, "param": name, "status": status,
+               "file": written, **{k: r.summary() for k, r in runs.items()}}
     if flags is not None:
         summary["coexistence"] = [float(v) for v, f in zip(values, flags) if f]
+    if stopped:
+        n_done = sum(len(r.values) for r in runs.values())
+        n_all = len(values) * (2 if both else 1)
+        message = (f"interrupted after {n_done}/{n_all} values: "
+                   + (f"the values done are in {written} (status 'interrupted'); "
+                      if written else "no value was finished, nothing was written; ")
+                   + "sweeps do not resume: run the command again to redo them")
+        summary.update(message=message, exit_code=exit_code_for("interrupted"))
     if as_json:
         from .branch import _jsonable
 
@@ -796,6 +984,9 @@ def sweep_cmd(
         if flags is not None:
             console.print(f"coexisting motions at {name} = "
                           + (", ".join(f"{v:.6g}" for v, f in zip(values, flags) if f) or "—"))
+    if stopped:
+        _err(summary["message"])
+        raise typer.Exit(exit_code_for("interrupted"))
 
 
 @app.command("scan")
@@ -825,8 +1016,9 @@ def scan_cmd(
                                             "address tcp://host:port"),
     workers: Optional[int] = typer.Option(None, "--workers", help="LocalCluster workers"),
     timeout: float = typer.Option(5.0, "--timeout", help="seconds a scheduler has to answer"),
-    out: str = typer.Option(..., "-o", "--output", help="scan file (.h5), written after every "
-                            "chunk; an existing file of the same scan is resumed"),
+    out: str = typer.Option(..., "-o", "--output", help="scan file NAME.h5; while unfinished "
+                            "the work is in NAME.partial.h5, written after every chunk and "
+                            "resumed by the same command"),
     lyapunov: bool = typer.Option(True, "--lyapunov/--no-lyapunov", help="tell chaotic from "
                                   "quasi-periodic cells by the largest Lyapunov exponent (about "
                                   "a third of a bogie scan's time; without it the hint comes "
@@ -836,33 +1028,49 @@ def scan_cmd(
 ):
     """A two-parameter map by simulation: every cell classified (equilibrium, periodic n with
     impacts, the problem's n-p-q label, unidentified) with its largest impact velocity per
-    surface.  Resumable: run the same command again after an interruption."""
-    _enable_cache()
+    surface.  Resumable: Ctrl-C (SIGTERM) stops after the current chunk (or column), keeps the
+    cells done in NAME.partial.h5 and exits 130 (143); run the same command again to resume.
+    NAME.h5 appears (replacing an older file) only when every cell is done."""
     import time
 
-    from .problem import load_problem
-    from .scan import scan, scan_summary
+    from .io import OutputLock, check_output
 
-    prob = load_problem(problem)
-    xn, xv = _parse_range(x, "--x")
-    yn, yv = _parse_range(y, "--y")
-    xs, ys = (xn, float(xv[0]), float(xv[-1]), len(xv)), (yn, float(yv[0]), float(yv[-1]),
-                                                          len(yv))
-    opts = {"method": method, "dt": dt}
-    if method != "rk4":
-        opts = {"method": method, "rtol": rtol}
-    t0 = time.perf_counter()
-    res = scan(prob, xs, ys, t_end=t_end, transient=transient, mode=mode, direction=direction,
-               x0=_parse_x0(x0), params=_parse_sets(set_), path=out, chunk=chunk,
-               scheduler=scheduler, progress=not quiet, kick=kick, timeout=timeout,
-               n_workers=workers, classify_kw=None if lyapunov else {"lyap": False}, **opts)
+    check_output(out, (".h5",), what="scan")
+    with OutputLock(out):
+        _enable_cache()
+        from .problem import load_problem
+        from .scan import scan, scan_summary
+        from .simulate import check_settings
+
+        check_settings(method, dt, rtol, who="scan: ")
+        prob = load_problem(problem)
+        xn, xv = _parse_range(x, "--x")
+        yn, yv = _parse_range(y, "--y")
+        xs, ys = (xn, float(xv[0]), float(xv[-1]), len(xv)), (yn, float(yv[0]), float(yv[-1]),
+                                                              len(yv))
+        opts = {"method": method, "dt": dt}
+        if method != "rk4":
+            opts = {"method": method, "rtol": rtol}
+        t0 = time.perf_counter()
+        res = scan(prob, xs, ys, t_end=t_end, transient=transient, mode=mode,
+                   direction=direction, x0=_parse_x0(x0), params=_parse_sets(set_), path=out,
+                   chunk=chunk, scheduler=scheduler, progress=not quiet, kick=kick,
+                   timeout=timeout, n_workers=workers,
+                   classify_kw=None if lyapunov else {"lyap": False}, **opts)
     summary = scan_summary(res)
-    summary.update(file=out, elapsed_s=round(time.perf_counter() - t0, 3))
+    summary.update(status="interrupted" if res.interrupted else "completed",
+                   file=res.path if res.interrupted else out,
+                   elapsed_s=round(time.perf_counter() - t0, 3))
+    if res.interrupted:
+        kept = (f"{summary['done']}/{summary['cells']} cells are kept in {res.path}"
+                if res.path else "no cell was finished, nothing was written")
+        summary.update(message=f"interrupted: {kept}; run the same command again to resume",
+                       exit_code=exit_code_for("interrupted"))
     if as_json:
         from .branch import _jsonable
 
         print(json.dumps(_jsonable(summary)))
-    else:
+    elif not res.interrupted:
         console = _console()
         console.print(f"{prob.name}: {summary['done']}/{summary['cells']} cells, "
                       f"{summary['failed']} failed; file {out}")
@@ -870,23 +1078,74 @@ def scan_cmd(
             console.print(f"{key}: " + ", ".join(f"{k} {v}" for k, v in counts.items()))
     if summary["failed"]:
         _err(f"{summary['failed']} cell(s) failed; first: {summary['first_failure']}")
+    if res.interrupted:
+        _err(summary["message"])
+        raise typer.Exit(exit_code_for("interrupted"))
 
 
 @app.command("info")
 @_guard
-def info_cmd(target: str = typer.Argument(..., help="a problem or a branch file")):
-    """Show a problem's states and parameters, or a branch file's special points."""
+def info_cmd(target: str = typer.Argument(..., help="a problem, or a file contin wrote "
+                                          "(branch, scan, sweep, trajectory)")):
+    """Show a problem's states and parameters, or what a file holds — its kind, the problem's
+    recorded identity (never loaded or run), its status and special points."""
     if target.endswith(".h5") or (os.path.exists(target) and not target.endswith(".py")):
-        from .branch import load
-
-        b = load(target)
-        print(json.dumps(b.to_dict(target), indent=2))
+        print(json.dumps(_file_info(target), indent=2))
         return
     from .problem import load_problem
 
     p = load_problem(target)
     print(json.dumps({"name": p.name, "states": list(p.state_names), "params": p.params,
-                      "x0": p.x0.tolist(), "surfaces": list(p.surfaces)}, indent=2))
+                      "param_bounds": {k: p.describe_bounds(k) for k in p.param_bounds},
+                      "x0": p.x0.tolist(), "surfaces": list(p.surfaces),
+                      "identity": p.identity}, indent=2))
+
+
+def _file_info(path: str) -> dict:
+    """``contin info FILE``: validated, and nothing named in the file is imported."""
+    from .branch import _jsonable, load
+    from .io import _attr, json_attr, open_h5, reading
+    from .problem import describe_identity
+
+    kind = _file_kind(path)
+    if kind in ("scan", "sweep", "trajectory"):
+        loader = _kind_loader(kind)
+        if loader is not None:
+            loader(path)  # full validation of the kind's datasets
+        with open_h5(path) as f, reading(path):
+            attrs = {k: _attr(f, k) for k in f.attrs}
+            identity = (json_attr(f, "problem_identity", path) if "problem_identity" in f.attrs
+                        else {"kind": "legacy", "name": attrs.get("problem"),
+                              "source": attrs.get("problem_source")})
+            for k in ("definition", "params", "motion", "state_names", "surfaces",
+                      "impact_surfaces", "problem_identity"):
+                if k in attrs:
+                    attrs[k] = json_attr(f, k, path)
+            attrs.pop("problem_source", None)
+            datasets = []
+            f.visit(lambda name: datasets.append(name) if hasattr(f[name], "shape") and
+                    name.count("/") < 2 else None)
+        return _jsonable({"file": path, "kind": kind, "problem": describe_identity(identity),
+                          "problem_identity": identity, "attributes": attrs,
+                          "datasets": sorted(datasets)[:40]})
+    b = load(path)  # validates; resolves no problem
+    d = b.to_dict(path)
+    d.update(format_version=int(b.stats.get("format_version", 0)) or None)
+    d.pop("format_version")
+    d = {"file": path, "kind": b.kind, "problem": describe_identity(b.identity),
+         "problem_identity": b.identity, **{k: v for k, v in d.items() if k != "kind"},
+         "contin_version": b.contin_version, "settings": _jsonable(b.settings)}
+    return d
+
+
+def _kind_loader(kind: str):
+    """The validating loader of a kind of simulation file, if this contin has one."""
+    from . import scan as _scan
+    from . import simulate as _simulate
+
+    return {"scan": getattr(_scan, "load_scan", None),
+            "sweep": getattr(_simulate, "load_sweeps", None),
+            "trajectory": getattr(_simulate, "load_trajectory", None)}.get(kind)
 
 
 @app.command("problems")
@@ -902,11 +1161,37 @@ def _show_warning(message, category, filename, lineno, file=None, line=None):
     print(f"contin: warning: {message}", file=sys.stderr)
 
 
-def main():
+def main(argv=None):
+    """The console script: click's usage errors become one line (exit 2), with ``--json`` one
+    JSON object on stdout too."""
     import warnings
 
+    try:  # typer >= 0.2x vendors click as typer._click
+        from typer._click import exceptions as click
+    except ImportError:  # pragma: no cover
+        from click import exceptions as click
+
     warnings.showwarning = _show_warning
-    app()
+    args = list(sys.argv[1:] if argv is None else argv)
+    as_json = "--json" in args
+    try:
+        rv = typer.main.get_command(app).main(args=args, prog_name="contin",
+                                               standalone_mode=False)
+    except click.NoArgsIsHelpError as e:
+        click.echo(e.ctx.get_help() if e.ctx else str(e))
+        sys.exit(0)
+    except click.UsageError as e:
+        msg = e.format_message().replace("\n", " ")
+        cmd = e.ctx.command_path if e.ctx else "contin"
+        _fail(f"{msg} (see '{cmd} --help')", 2, "input_error", as_json)
+        sys.exit(2)
+    except click.ClickException as e:
+        _fail(e.format_message(), e.exit_code, "input_error", as_json)
+        sys.exit(e.exit_code)
+    except (getattr(click, "Abort", KeyboardInterrupt), KeyboardInterrupt):
+        _fail("interrupted", 130, "interrupted", as_json)
+        sys.exit(130)
+    sys.exit(rv if isinstance(rv, int) else 0)
 
 
 if __name__ == "__main__":

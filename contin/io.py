@@ -55,7 +55,8 @@ def check_output(path: str, extensions: Iterable[str] = DATA_EXTENSIONS, *,
         raise InputError(f"{option} {path!r}: give a file name")
     ext = os.path.splitext(path)[1].lower()
     if ext not in exts:
-        raise InputError(f"{option} {path}: a {what} file must end in "
+        raise InputError(f"{option} {path}: {'an' if what[0] in 'aeiou' else 'a'} {what} file "
+                         f"must end in "
                          f"{' or '.join(exts)}, not {ext or 'no extension'}")
     if os.path.splitext(os.path.splitext(path)[0])[1] == ".partial":
         raise InputError(f"{option} {path}: .partial{ext} names are kept for interrupted runs; "
@@ -262,7 +263,7 @@ def open_h5(path: str, kinds: Iterable[str] | None = None, *, newest: int | None
 
     path = os.fspath(path)
     if not os.path.exists(path):
-        raise InputError(f"{path}: no such file")
+        raise InputError(f"{path} does not exist")
     if os.path.isdir(path):
         raise InputError(f"{path}: is a folder, not a {what}")
     try:
@@ -270,8 +271,8 @@ def open_h5(path: str, kinds: Iterable[str] | None = None, *, newest: int | None
     except OSError as e:
         first = str(e).splitlines()[0] if str(e) else type(e).__name__
         hint = ("not an HDF5 file" if "signature" in first.lower()
-                else "damaged or truncated HDF5 file")
-        raise InputError(f"{path}: {hint}, not a readable {what} ({first})") from None
+                else "a damaged or truncated HDF5 file")
+        raise InputError(f"{path}: {hint}, so not a readable {what} ({first})") from None
     try:
         kind = f.attrs.get("kind")
         kind = kind.decode() if isinstance(kind, bytes) else kind

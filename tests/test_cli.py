@@ -108,7 +108,7 @@ def test_numerical_failure_writes_the_partial_branch(tmp_path):
                "--json")
     assert r.exit_code == 1 and "Newton's method failed" in r.stderr
     b = contin.load(out)
-    assert b.status == "failed" and len(b) > 5 and b.values.max() < 1.0
+    assert b.status == "newton_failed" and len(b) > 5 and b.values.max() < 1.0
 
 
 def test_console_script_runs():
@@ -173,11 +173,14 @@ def test_branch_switch_at_a_saved_bpc(tmp_path):
     src.write_text(BPC_PROBLEM)
     eq, po, asym = (tmp_path / n for n in ("eq.h5", "po.h5", "asym.h5"))
     assert invoke("eq", str(src), "-p", "mu", "--stop", "-0.5", "-o", str(eq), "-q").exit_code == 0
+    # a user's problem is never loaded from the file: it is named again with --problem
     r = invoke("po", f"{eq}:H1", "--stop", "1", "-o", str(po), "--json")
+    assert r.exit_code == 2 and "--problem" in r.stderr
+    r = invoke("po", f"{eq}:H1", "--stop", "1", "-o", str(po), "--json", "--problem", str(src))
     assert r.exit_code == 0, r.stderr
     (bpc,) = [sp for sp in json.loads(r.stdout)["special_points"] if sp["type"] == "BPC"]
     assert bpc["params"]["mu"] == pytest.approx(0.5, rel=1e-8) and bpc["converged"]
-    r = invoke("po", f"{po}:BPC1", "--stop", "1", "-o", str(asym), "-q")
+    r = invoke("po", f"{po}:BPC1", "--stop", "1", "-o", str(asym), "-q", "--problem", str(src))
     assert r.exit_code == 0, r.stderr
     b = contin.load(asym)
     assert b.values[-1] == pytest.approx(1.0)
@@ -238,7 +241,7 @@ def test_simulate_json_contract_and_file(tmp_path):
     assert m["type"] == "periodic" and m["n"] == 1 and m["impacts"] == {"wall": 2}
     assert m["period"] > 2 * 3.14159  # the walls slow the cycle down (omega = 1 without them)
     with h5py.File(out) as h:
-        assert h.attrs["kind"] == "trajectory" and h.attrs["status"] == "ok"
+        assert h.attrs["kind"] == "trajectory" and h.attrs["status"] == "completed"
         assert json.loads(h.attrs["motion"]) == m
         assert h["impacts/wall/velocity"].shape[0] > 10
     assert invoke("simulate", "hopf_deadband", "--t-end", "-1").exit_code == 2

@@ -190,7 +190,7 @@ def test_cycle_branch_stops_where_the_model_is_not_defined():
                 bounds_note="the table covers |x| <= 0.6")
     eq = contin.equilibria(p, "mu", stop=1.0)
     po = contin.cycles(eq.special("H", 1), stop=1.0, settings={"ds_max": 0.02})
-    assert po.status == "failed"
+    assert po.status == "bound"
     assert "the table covers |x| <= 0.6" in po.message and "x reaches" in po.message
     r = float(np.max(po.amplitude[:, 0]))
     assert 0.58 < r <= 0.6 and po.values[-1] < 0.37
