@@ -192,7 +192,7 @@ def test_repeated_newton_failure_ends_with_EP_and_converged_points_only():
     prob = Problem(lambda x, p: jnp.array([x[0] - jnp.sqrt(1.0 - p["mu"])]), x0=[1.0],
                    params={"mu": 0.0}, name="sqrt_wall")
     eq = contin.equilibria(prob, "mu", stop=2.0, settings=Settings(ds_min=1e-6))
-    assert eq.status == "failed"
+    assert eq.status == "newton_failed"
     assert "Newton's method failed" in eq.message and "ds_min" in eq.message
     ep = eq.special_points[-1]
     assert ep.type == "EP" and not ep.converged and "failed" in ep.data["reason"]
@@ -206,7 +206,7 @@ def test_branch_leaving_the_state_range_fails_clearly():
     prob = Problem(lambda x, p: jnp.array([p["mu"] * x[0] - 1.0]), x0=[1.0],
                    params={"mu": 1.0}, name="hyperbola")
     eq = contin.equilibria(prob, "mu", stop=-1.0, settings=Settings(x_bound=50.0))
-    assert eq.status == "failed" and "left the state range" in eq.message
+    assert eq.status == "diverged" and "left the state range" in eq.message
     assert np.allclose(eq.x[:, 0] * eq.values, 1.0, atol=1e-9)
 
 
@@ -227,7 +227,7 @@ def test_checkpoint_and_resume_lose_nothing(tmp_path, lorenz_branches):
     origin, switched = lorenz_branches
     bp = origin.point("BP1")
     path = tmp_path / "partial.h5"
-    part = contin.equilibria("lorenz", "r", stop=30.0, start=bp, checkpoint=str(path),
+    part = contin.equilibria("lorenz", "r", stop=30.0, start=bp, output=str(path),
                              checkpoint_seconds=0.0, settings=Settings(max_steps=15))
     saved = contin.load(path)
     assert len(saved) == len(part) == 15 and saved.special("H") == []
