@@ -272,7 +272,7 @@ def eq_cmd(
     start = _load_start(start_from, prob, trust) if start_from else None
     if start is not None and sets:
         start.params = {**start.params, **sets}
-    x = _parse_floats(x0, "--x0")
+    x = _state_vector(prob, _parse_x0(x0))
     settings = _settings(ds, ds_max, ds_min, max_steps, direction)
     old = None
     if resume:
@@ -290,6 +290,23 @@ def eq_cmd(
         branch = equilibria(prob, param, stop, start=start, settings=settings, x0=x,
                             on_point=on_point, output=out, resume=old)
     _finish(branch, as_json)
+
+
+def _state_vector(prob, x):
+    """``--x0`` as a state vector: n numbers, or NAME=VALUE entries over the problem's x0."""
+    from .errors import InputError
+
+    if x is None or not isinstance(x, dict):
+        return x
+    vec = np.array(prob.x0, dtype=float)
+    for name, value in x.items():
+        if name not in prob.state_names:
+            raise InputError(f"--x0: unknown state {name!r}; the states of {prob.name} are "
+                             f"{', '.join(prob.state_names)}")
+        if not math.isfinite(value):
+            raise InputError(f"--x0 {name}={value}: values must be finite")
+        vec[prob.state_names.index(name)] = value
+    return vec
 
 
 def _shooting(segments, steps, method, linear, amplitude, max_period):

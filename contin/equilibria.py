@@ -9,6 +9,9 @@ Test functions (evaluated on the converged point, its unit tangent ``t`` and ``J
 * H: the sign of the bialternate product ``∏_{i<j} (λ_i + λ_j)`` times the smallest ``|Re λ|`` of
   the complex eigenvalues. It changes sign at Hopf points and at neutral saddles (real pairs
   ``±λ``); the latter are rejected after localisation because no complex pair is then critical.
+  With only the ``k`` rightmost eigenvalues (Arnoldi), the sign is instead the parity of the
+  complex pairs with ``Re λ > 0``: a product over a subset would flip whenever an eigenvalue
+  enters or leaves it.
 """
 
 from __future__ import annotations
@@ -60,6 +63,46 @@ def _complex_mask(lam):
     return np.abs(lam.imag) > 1e-9 * _eig_scale(lam)
 
 
+def _rightmost(A: np.ndarray, k: int) -> np.ndarray:
+    """The ``k`` rightmost eigenvalues of ``A``, by shift-invert Arnoldi (ARPACK).
+
+    ``which="LR"`` on ``A`` itself barely converges on stiff (diffusion) spectra: the rightmost
+    eigenvalues are a tight cluster at one end of a spectrum thousands of times wider. Instead the
+    pole ``σ`` is a bound on the numerical abscissa (Gershgorin on ``(A + Aᵀ)/2``, so every
+    ``Re λ <= σ``) plus a margin; the largest eigenvalues of ``(A − σI)⁻¹`` are those of ``A``
+    nearest ``σ``, i.e. from the right edge in. ``2k`` of them are computed and the ``k`` with the
+    largest real part kept (one near the axis with a large ``Im λ`` is further from ``σ``). The
+    start vector is random with a fixed seed: a constant one is orthogonal to every antisymmetric
+    mode of a symmetric grid, which Arnoldi then never sees. Dense ``eigvals`` if ARPACK fails.
+    """
+    import scipy.linalg as sla
+    import scipy.sparse as sp
+    from scipy.sparse.linalg import LinearOperator, eigs, splu
+
+    n = A.shape[0]
+    S = 0.5 * (A + A.T)
+    d = np.diag(S)
+    g = float(np.max(d + np.sum(np.abs(S), axis=1) - np.abs(d)))
+    sigma = g + 1e-2 * max(1.0, abs(g))
+    m = min(2 * k, n - 2)
+    sparse = np.count_nonzero(A) < 0.05 * n * n
+    try:
+        if sparse:
+            lu = splu(sp.csc_matrix(A) - sigma * sp.identity(n, format="csc"))
+            solve = lu.solve
+        else:
+            fac = sla.lu_factor(A - sigma * np.eye(n), check_finite=False)
+            solve = lambda v: sla.lu_solve(fac, v, check_finite=False)  # noqa: E731
+        op = LinearOperator((n, n), matvec=solve, dtype=float)
+        v0 = np.random.default_rng(20240611).standard_normal(n)
+        mu = eigs(op, k=m, which="LM", return_eigenvectors=False, tol=1e-12, v0=v0,
+                  maxiter=max(1000, 10 * n))
+        lam = sigma + 1.0 / mu
+    except (RuntimeError, ValueError, np.linalg.LinAlgError):  # ArpackError is a RuntimeError
+        lam = np.linalg.eigvals(A)
+    return lam[np.lexsort((-lam.imag, -lam.real))][:k]
+
+
 class EquilibriumCurve:
     """Equilibria of ``problem`` continued in ``param``; ``u = (x, param)``."""
 
@@ -95,10 +138,7 @@ class EquilibriumCurve:
         if self.n_eig is None:
             lam = np.linalg.eigvals(A)
         else:
-            from scipy.sparse.linalg import eigs
-
-            lam = eigs(A, k=self.n_eig, which="LR", return_eigenvectors=False, tol=1e-12,
-                       v0=np.ones(A.shape[0]), maxiter=50 * A.shape[0])
+            lam = _rightmost(A, self.n_eig)
         lam = lam[np.lexsort((-lam.imag, -lam.real))]
         n_unstable = int(np.sum(lam.real > 1e-12 * _eig_scale(lam)))
         return {"eigenvalues": lam, "n_unstable": n_unstable, "stable": n_unstable == 0}
@@ -142,6 +182,15 @@ class EquilibriumCurve:
     def _hopf_value(self, pt: Point) -> float:
         lam = pt.info["eigenvalues"]
         cmask = _complex_mask(lam)
+        if self.n_eig is not None:
+            # k rightmost only: (-1)^(complex pairs with Re > 0) times the smallest |Re| of a
+            # complex pair. Eigenvalues entering or leaving the subset (at its left end) change
+            # the magnitude, never the sign; folds and neutral saddles do not change it either.
+            up = lam[cmask & (lam.imag > 0)]
+            if up.size == 0:
+                return _eig_scale(lam)
+            sign = -1.0 if int(np.sum(up.real > 0)) % 2 else 1.0
+            return sign * float(np.min(np.abs(up.real)))
         sign = 1.0
         up = lam[cmask & (lam.imag > 0)]
         for z in up:
@@ -334,6 +383,8 @@ def equilibria(problem, param: str, stop: float, start=None, settings=None, *,
             first = correct(u0, e_p, 0.0)
             if first is None:
                 res = float(np.max(np.abs(problem(x_start))))
+                if res <= 1e-9 * max(1.0, float(np.max(np.abs(x_start)))):
+                    raise NumericalError(_singular_start(problem, param, x_start, p0, res))
                 raise NumericalError(
                     f"the start point is not an equilibrium: |f(x0)|_inf = {res:.3e} at "
                     f"{param}={p0:g}, and Newton's method did not converge from it in "
@@ -372,6 +423,23 @@ def equilibria(problem, param: str, stop: float, start=None, settings=None, *,
         if out is not None:
             branch.file = out.finish(branch.save, branch.status == "interrupted")
         return branch
+
+
+def _singular_start(problem: Problem, param: str, x, p0: float, res: float) -> str:
+    """Why Newton's method cannot leave an equilibrium: which Jacobian is singular there."""
+    pvec = jnp.asarray(problem.param_vector())
+    k = problem.param_names.index(param)
+    fx = np.asarray(jax.jacfwd(problem.f)(jnp.asarray(x), pvec))
+    fp = np.asarray(jax.jacfwd(problem.f, argnums=1)(jnp.asarray(x), pvec))[:, k]
+    s_x = np.linalg.svd(fx, compute_uv=False)
+    s_xp = np.linalg.svd(np.column_stack([fx, fp]), compute_uv=False)
+    return (f"the start point is an equilibrium (|f(x0)|_inf = {res:.1e} at {param}={p0:g}), but "
+            f"the Jacobian [f_x | df/d{param}] is singular there (singular values from "
+            f"{s_xp[0]:.1e} down to {s_xp[-1]:.1e}; f_x alone down to {s_x[-1]:.1e}), so the "
+            "branch has no "
+            f"direction to leave it: a branch point or a degenerate equilibrium. Try another "
+            f"start value (--set {param}=...), a start state beside it (--x0), or, at a branch "
+            "point located by an earlier run, --start-from FILE:BP1 to switch branches")
 
 
 def _build(points, hits, status, message, start_reason, stats, *, problem, param, settings):
