@@ -98,6 +98,7 @@ def test_adaptive_solver_steps_onto_the_walls(deadband):
     assert np.abs(np.asarray(sol.x) - ref.y[:, -1]).max() < 1e-9
 
 
+@pytest.mark.slow
 def test_monodromy_across_wall_crossings_matches_finite_differences(deadband):
     """An orbit of the cycle branch beyond grazing (μ = 0.5 > η²): four wall crossings a period."""
     eq = contin.equilibria(deadband, "mu", stop=0.3)

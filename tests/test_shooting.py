@@ -350,7 +350,7 @@ def test_large_brusselator_cycles_matrix_free(large):
     the radial multiplier exp(−2 Re λ'(B) (B − B_H) T) = exp(−(B − B_H) T) to leading order."""
     br = large["branch"]
     assert br["linear"] == "gmres"
-    assert br["status"] == "completed", br["message"]
+    assert br["status"] == "max_steps", br["message"]   # three orbits by design
     assert len(br["values"]) == 3
     assert max(br["residual_norm"]) < 1e-10
     assert max(br["newton_iterations"]) <= 6

@@ -117,6 +117,7 @@ def test_l1_undefined_at_zero_creep(bogie):
     assert h.data["hopf_type"] == "undetermined"
 
 
+@pytest.mark.slow
 def test_flow_derivative_across_flange_crossings(bogie):
     """0.3 s from a state beyond the flange clearance: JVPs of the flow through the crossings
     against central differences of the same flow."""

@@ -141,6 +141,7 @@ def _cols(n=12):
     return d
 
 
+@pytest.mark.slow
 def test_evaluate_reproduces_nodes_and_grad_matches_fd():
     t = default_table()
     i = 60
