@@ -27,7 +27,6 @@ import collections
 import dataclasses
 import json
 import math
-import os
 from typing import Callable, Mapping
 
 import jax
