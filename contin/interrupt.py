@@ -14,6 +14,7 @@ import sys
 import threading
 
 _received: list[int] = []
+_last: list[int] = []   # the signal of the last handled block, for its exit status
 _polled = [True]  # False: the running work does not poll, so the first signal aborts at once
 
 
@@ -23,8 +24,10 @@ def stop_requested() -> bool:
 
 
 def received_signal() -> int | None:
-    """The first signal received (``signal.SIGINT`` or ``signal.SIGTERM``), or None."""
-    return _received[0] if _received else None
+    """The first signal received (``signal.SIGINT`` or ``signal.SIGTERM``) in the running (or
+    the last) :func:`handling_signals` block, or None."""
+    got = _received or _last
+    return got[0] if got else None
 
 
 def exit_code() -> int:
@@ -54,6 +57,7 @@ def _handler(signum, frame):
 def handling_signals():
     """Install the stop-at-the-next-step handlers for SIGINT and SIGTERM (main thread only)."""
     _received.clear()
+    _last.clear()
     _polled[0] = True
     if threading.current_thread() is not threading.main_thread():
         yield
@@ -66,3 +70,6 @@ def handling_signals():
     finally:
         for s, h in old.items():
             signal.signal(s, h)
+        # later Python-API calls in this process must not see this block's request
+        _last[:] = _received
+        _received.clear()

@@ -424,6 +424,7 @@ def test_dask_local_identical(bautin_cells, tmp_path):
     assert c.equal(bautin_cells) and load_scan(path).equal(bautin_cells)
 
 
+@pytest.mark.slow
 @needs_dask
 def test_dask_address_identical(dask_cluster):
     """A scheduler address: rows mode (a row per task, state carried within it) and an
