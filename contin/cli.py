@@ -1145,14 +1145,14 @@ def _file_info(path: str) -> dict:
         return _jsonable({"file": path, "kind": kind, "problem": describe_identity(identity),
                           "problem_identity": identity, "attributes": attrs,
                           "datasets": sorted(datasets)[:40]})
+    from .branch import read_header
+
     b = load(path)  # validates; resolves no problem
     d = b.to_dict(path)
-    d.update(format_version=int(b.stats.get("format_version", 0)) or None)
-    d.pop("format_version")
-    d = {"file": path, "kind": b.kind, "problem": describe_identity(b.identity),
-         "problem_identity": b.identity, **{k: v for k, v in d.items() if k != "kind"},
-         "contin_version": b.contin_version, "settings": _jsonable(b.settings)}
-    return d
+    return {"file": path, "kind": b.kind, "format_version": read_header(path)["format_version"],
+            "problem": describe_identity(b.identity), "problem_identity": b.identity,
+            **{k: v for k, v in d.items() if k not in ("kind", "problem_identity")},
+            "contin_version": b.contin_version, "settings": _jsonable(b.settings)}
 
 
 def _kind_loader(kind: str):

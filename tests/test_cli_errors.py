@@ -182,6 +182,22 @@ def test_info_shows_the_identity_without_importing(cli, tmp_path):
     assert info["status"] == "completed"
 
 
+def test_info_reads_every_kind_of_file(cli, tmp_path):
+    """contin info on a trajectory, a sweep and a scan file: kind, format and identity."""
+    common = ["--t-end", "10", "--x0", "0.1,0"]
+    assert cli("simulate", "bautin", *common, "-o", "t.h5")[0] == 0
+    assert cli("sweep", "bautin", "--over", "beta1=-0.4:0.1:2", *common, "-o", "sw.h5")[0] == 0
+    assert cli("scan", "bautin", "--x", "beta1=-0.5:0.5:2", "--y", "beta2=0.5:1:2", "--t-end",
+               "10", "--dt", "0.05", "--mode", "cells", "-o", "sc.h5", "--quiet")[0] == 0
+    for f, kind in (("t.h5", "trajectory"), ("sw.h5", "sweep"), ("sc.h5", "scan")):
+        code, out, err = cli("info", f)
+        info = json.loads(out)
+        assert code == 0 and info["kind"] == kind, err
+        assert info["problem_identity"]["kind"] == "builtin"
+        assert info["problem_identity"]["name"] == "bautin"
+        assert info["attributes"]["format_version"] == 2
+
+
 # -- 2. outputs checked first; complete files never replaced by partial ones -----------------------
 
 @pytest.mark.parametrize("args,what", [
