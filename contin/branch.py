@@ -383,6 +383,36 @@ def parse_file_label(spec: str) -> tuple[str, str]:
     return file, label
 
 
+def relabel(sps: list) -> list:
+    """Sort special points along the branch and number them per type: EP1, H1, EP2, ..."""
+    sps.sort(key=lambda sp: sp.index)
+    counter: dict = {}
+    for sp in sps:
+        counter[sp.type] = counter.get(sp.type, 0) + 1
+        sp.label = f"{sp.type}{counter[sp.type]}"
+    return sps
+
+
+def recorder(out, old, partial, on_point=None):
+    """The engine's callbacks for a run written as it grows: ``(on_point, on_hit)``.
+
+    ``on_point`` forwards to the caller's (its index shifted past a resumed branch's points)
+    and, when ``out`` (a :class:`contin.io.RunOutput`) is due, writes ``partial(points, hits)``
+    — joined to ``old`` when resuming — to the partial file."""
+    store, found = [], []
+    shift = len(old) - 1 if old is not None else 0
+
+    def on_pt(i, pt):
+        store.append(pt)
+        if on_point:
+            on_point(i + shift, pt)
+        if out is not None and out.due():
+            b = partial(list(store), list(found))
+            out.checkpoint((joined(old, b) if old is not None else b).save)
+
+    return on_pt, lambda i, h: found.append((i, h))
+
+
 def joined(old: Branch, new: Branch) -> Branch:
     """A resumed branch: ``old`` without its last point (where ``new`` starts, re-converged) and
     its final EP, then ``new`` without its first EP; labels renumbered along the branch."""
@@ -413,11 +443,7 @@ def joined(old: Branch, new: Branch) -> Branch:
             continue
         sp.index += k
         sps.append(sp)
-    sps.sort(key=lambda sp: sp.index)
-    counter: dict = {}
-    for sp in sps:
-        counter[sp.type] = counter.get(sp.type, 0) + 1
-        sp.label = f"{sp.type}{counter[sp.type]}"
+    relabel(sps)
     stats = dict(new.stats)
     stats["resumed_at_point"] = k
     return Branch(new.kind, new.param, arrays, sps, problem=new._problem,

@@ -31,7 +31,8 @@ import numpy as np
 
 from . import continuation as cont
 from ._x64 import require_x64
-from .branch import Branch, SpecialPoint, joined, resumable, resumed_settings
+from .branch import (Branch, SpecialPoint, joined, recorder, relabel, resumable,
+                     resumed_settings)
 from .continuation import Point, Settings, TestFunction
 from .errors import InputError, NumericalError
 from .io import RunOutput
@@ -440,11 +441,7 @@ def _build(result, curve: HopfCurve, start: SpecialPoint, settings) -> Branch:
         end["limit"] = limit
     if len(pts) > 1:
         sps.append(special("EP", len(pts) - 1, end, result.status == "completed"))
-    sps.sort(key=lambda sp: sp.index)
-    counter: dict = {}
-    for sp in sps:
-        counter[sp.type] = counter.get(sp.type, 0) + 1
-        sp.label = f"{sp.type}{counter[sp.type]}"
+    relabel(sps)
     settings_d = dict(settings.__dict__)
     settings_d["log"] = curve.log
     settings_d["log1"] = curve.log1
@@ -847,19 +844,10 @@ def _run(curve, first, correct, settings, s_stop, window, bounds, on_point, fini
     if old is not None and old.tangent.shape[1] >= 2:
         if float(first.t[-2:] @ old.tangent[-1][-2:]) < 0:
             first.t = -first.t
-    store, found = [], []
-
-    def on_pt(i, pt):
-        store.append(pt)
-        if on_point:
-            on_point(i, pt)
-        if out is not None and out.due():
-            part = finish(cont.Run(list(store), list(found), "interrupted",
-                                   "partial curve (still running)", 0.0, {}))
-            out.checkpoint((joined(old, part) if old is not None else part).save)
-
+    on_pt, on_hit = recorder(out, old, lambda pts, hits: finish(cont.Run(
+        pts, hits, "interrupted", "partial curve (still running)", 0.0, {})), on_point)
     return cont.run(curve, first, correct, settings, s_stop, window, on_point=on_pt,
-                    on_hit=lambda i, h: found.append((i, h)), bounds=bounds)
+                    on_hit=on_hit, bounds=bounds)
 
 
 def _with_output(kind, impl, start, param, stop, settings, output, checkpoint_seconds, resume,

@@ -29,7 +29,8 @@ import numpy as np
 from . import continuation as cont
 from . import floquet
 from ._x64 import require_x64
-from .branch import Branch, SpecialPoint, joined, resumable, resumed_settings
+from .branch import (Branch, SpecialPoint, joined, recorder, relabel, resumable,
+                     resumed_settings)
 from .continuation import Point, Settings, TestFunction
 from .equilibria import _pair_crossed
 from .errors import InputError, NumericalError
@@ -604,30 +605,23 @@ def _follow(curve, first, correct, stop, window, ignore, reason, meta, store_orb
     (joined to ``old`` when resuming), the window recorded for a resume."""
     problem, param, settings = meta["problem"], meta["param"], meta["settings"]
     window, bounds = problem.param_window(param, tuple(window))
-    shift = len(old) - 1 if old is not None else 0
-    store, found = [], []
-
-    def whole(b: Branch) -> Branch:
+    def built(pts, hits, status, message, stats, orbits):
+        b = _build(pts, hits, status, message, reason, stats, curve, orbits, **meta)
         b.settings["window"] = list(window)
-        return joined(old, b) if old is not None else b
+        return b
 
-    def on_pt(i, pt):
-        store.append(pt)
-        if on_point:
-            on_point(i + shift, pt)
-        if out is not None and out.due():
-            out.checkpoint(whole(_build(store, found, "interrupted",
-                                        "partial branch (still running)", reason, {}, curve, 0,
-                                        **meta)).save)
-
+    on_pt, on_hit = recorder(out, old, lambda pts, hits: built(
+        pts, hits, "interrupted", "partial branch (still running)", {}, 0), on_point)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
         result = cont.run(curve, first, correct, settings, stop, window, ignore_at_start=ignore,
-                          on_point=on_pt, on_hit=lambda i, h: found.append((i, h)),
+                          on_point=on_pt, on_hit=on_hit,
                           first_ds=float(old.step_size[-1]) if old is not None else None,
                           bounds=bounds)
-    branch = whole(_build(result.points, result.hits, result.status, result.message, reason,
-                          result.stats, curve, store_orbits, **meta))
+    branch = built(result.points, result.hits, result.status, result.message, result.stats,
+                   store_orbits)
+    if old is not None:
+        branch = joined(old, branch)
     worst = float(np.max(branch.trivial_error))
     if worst > 1e-5:
         warnings.warn(f"the trivial Floquet multiplier is up to {worst:.2e} away from 1 on this "
@@ -777,10 +771,7 @@ def _build(points, hits, status, message, reason, stats, curve: CycleCurve, stor
         sps.append(special("EP", len(points) - 1, {"reason": message,
                                                    "period": float(U[-1, m * n])},
                            status == "completed"))
-    sps.sort(key=lambda sp: sp.index)
-    for sp in sps:
-        counter[sp.type] = counter.get(sp.type, 0) + 1
-        sp.label = f"{sp.type}{counter[sp.type]}"
+    relabel(sps)
     if store_orbits and len(points):
         idx = sorted(set(np.linspace(0, len(points) - 1, store_orbits).round().astype(int).tolist())
                      | {sp.index for sp in sps})

@@ -25,7 +25,8 @@ import numpy as np
 
 from . import continuation as cont
 from ._x64 import require_x64
-from .branch import Branch, SpecialPoint, joined, resumable, resumed_settings
+from .branch import (Branch, SpecialPoint, joined, recorder, relabel, resumable,
+                     resumed_settings)
 from .continuation import Point, Settings, TestFunction
 from .errors import InputError, NumericalError
 from .io import RunOutput
@@ -399,27 +400,17 @@ def equilibria(problem, param: str, stop: float, start=None, settings=None, *,
             window = (min(window[0], float(old.values.min())), max(window[1], float(old.values.max())))
         window, bounds = problem.param_window(param, window)
         meta = dict(problem=problem, param=param, settings=settings)
-        shift = len(old) - 1 if old is not None else 0
-        store, found = [], []
-
-        def whole(b: Branch) -> Branch:
-            return joined(old, b) if old is not None else b
-
-        def on_pt(i, pt):
-            store.append(pt)
-            if on_point:
-                on_point(i + shift, pt)
-            if out is not None and out.due():
-                out.checkpoint(whole(_build(store, found, "interrupted",
-                                            "partial branch (still running)", start_reason, {},
-                                            **meta)).save)
-
+        on_pt, on_hit = recorder(out, old, lambda pts, hits: _build(
+            pts, hits, "interrupted", "partial branch (still running)", start_reason, {},
+            **meta), on_point)
         result = cont.run(curve, first, correct, settings, stop, window, ignore_at_start=ignore,
-                          on_point=on_pt, on_hit=lambda i, h: found.append((i, h)),
+                          on_point=on_pt, on_hit=on_hit,
                           first_ds=float(old.step_size[-1]) if old is not None else None,
                           bounds=bounds)
-        branch = whole(_build(result.points, result.hits, result.status, result.message,
-                              start_reason, result.stats, **meta))
+        branch = _build(result.points, result.hits, result.status, result.message,
+                        start_reason, result.stats, **meta)
+        if old is not None:
+            branch = joined(old, branch)
         if out is not None:
             branch.file = out.finish(branch.save, branch.status == "interrupted")
         return branch
@@ -475,11 +466,7 @@ def _build(points, hits, status, message, start_reason, stats, *, problem, param
         sps.append(special("EP", len(points) - 1, {"reason": message}, status == "completed",
                            counter))
     sps.sort(key=lambda sp: sp.index)
-    # labels in order along the branch
-    counter = {}
-    for sp in sps:
-        counter[sp.type] = counter.get(sp.type, 0) + 1
-        sp.label = f"{sp.type}{counter[sp.type]}"
+    relabel(sps)  # labels in order along the branch
     return Branch("equilibria", param, arrays, sps, problem=problem, problem_name=problem.name,
                   params=base, state_names=problem.state_names,
                   varying=[param], settings=settings.__dict__, status=status, message=message,
