@@ -1042,6 +1042,8 @@ def scan_cmd(
                                   "from the section residuals only)"),
     quiet: bool = typer.Option(False, "--quiet", help="no progress lines on stderr"),
     as_json: bool = typer.Option(False, "--json", help="print one JSON object on stdout"),
+    trust: bool = typer.Option(False, "--trust-changed-problem", help="resume a scan although "
+                               "the problem's source changed since it was started"),
 ):
     """A two-parameter map by simulation: every cell classified (equilibrium, periodic n with
     impacts, the problem's n-p-q label, unidentified) with its largest impact velocity per
@@ -1072,7 +1074,7 @@ def scan_cmd(
         res = scan(prob, xs, ys, t_end=t_end, transient=transient, mode=mode,
                    direction=direction, x0=_parse_x0(x0), params=_parse_sets(set_), path=out,
                    chunk=chunk, scheduler=scheduler, progress=not quiet, kick=kick,
-                   timeout=timeout, n_workers=workers,
+                   timeout=timeout, n_workers=workers, trust_changed_problem=trust,
                    classify_kw=None if lyapunov else {"lyap": False}, **opts)
     summary = scan_summary(res)
     summary.update(status="interrupted" if res.interrupted else "completed",

@@ -623,13 +623,28 @@ def _portable(problem: Problem):
 
 # -- scan --------------------------------------------------------------------------------------
 
+def _check_source(old: ScanResult, problem: Problem, path: str, trust: bool) -> None:
+    """A scan is resumed only with the problem it was computed with: when both sides have a
+    SHA-256 of the problem's source, they must agree (unless ``trust``)."""
+    try:
+        recorded = json.loads(old.problem_identity or "{}").get("sha256")
+    except ValueError:
+        recorded = None
+    now = getattr(problem, "identity", {}).get("sha256")
+    if recorded and now and recorded != now and not trust:
+        raise InputError(f"scan: {path} was computed with a problem whose source had SHA-256 "
+                         f"{recorded[:12]}…, but {problem.name}'s source now has {now[:12]}…; "
+                         "its cells would mix two models: add --trust-changed-problem if the "
+                         "change does not matter, or remove the file")
+
+
 def scan(problem, x=("v", 0.0, 1.0, 2), y=("mu", 0.0, 1.0, 2), *, t_end: float,
          transient: float = 0.0, mode: str = "rows", direction: str = "up", x0=None,
          params: Mapping[str, float] | None = None, path: str | None = None,
          chunk: int | None = None, scheduler: str | None = None, progress: bool = True,
          kick: float = 1e-6, classify_kw: Mapping | None = None, timeout: float = 5.0,
          n_workers: int | None = None, callback: Callable | None = None,
-         **simulate_kw) -> ScanResult:
+         trust_changed_problem: bool = False, **simulate_kw) -> ScanResult:
     """Scan the grid ``x × y`` (each ``(parameter, lo, hi, count)``, ``lo < hi``, values
     ``linspace(lo, hi, count)``) by simulation; see the module docstring.
 
@@ -644,7 +659,9 @@ def scan(problem, x=("v", 0.0, 1.0, 2), y=("mu", 0.0, 1.0, 2), *, t_end: float,
     ``n_workers``) or a dask scheduler address (``timeout`` seconds to answer); ``progress``:
     a line per chunk with an ETA on stderr; ``classify_kw``: options of ``classify``;
     ``callback(result, chunk_index)``: called after each chunk is stored (and saved);
-    ``simulate_kw``: options of ``simulate`` (``method``, ``dt``, ``rtol``, ...).
+    ``simulate_kw``: options of ``simulate`` (``method``, ``dt``, ``rtol``, ...);
+    ``trust_changed_problem``: resume a partial scan although the problem's source has changed
+    since (its SHA-256 differs from the recorded one; refused otherwise).
     Raises :class:`InputError` on bad input (every setting is checked before any cell runs);
     failing cells are marked failed, not raised.
 
@@ -687,6 +704,7 @@ def scan(problem, x=("v", 0.0, 1.0, 2), y=("mu", 0.0, 1.0, 2), *, t_end: float,
             raise InputError(f"scan: {partial} holds an interrupted run of a different scan "
                              f"({why}); resume that one with its own command, or remove the "
                              "file to start this one")
+        _check_source(old, problem, partial, trust_changed_problem)
         res = old
     elif path is not None and os.path.exists(path):
         old = load_scan(path)
@@ -694,6 +712,7 @@ def scan(problem, x=("v", 0.0, 1.0, 2), y=("mu", 0.0, 1.0, 2), *, t_end: float,
         if why:
             replaces = why
         else:
+            _check_source(old, problem, path, trust_changed_problem)
             res = old           # finished: nothing to do (an unfinished one of format 1: resumed)
     if res is None:
         res = _empty(definition, xv, yv, surfaces)

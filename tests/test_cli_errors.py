@@ -1026,3 +1026,31 @@ def test_simulate_real_sigint_exits_at_once(tmp_path):
     assert proc.returncode == 130, rest
     assert time.monotonic() - t < 5.0
     assert "interrupted" in rest and not out.exists()
+
+
+def test_a_scan_resumes_only_with_the_problem_it_was_started_with(cli, tmp_path, monkeypatch):
+    """An interrupted scan of a user's problem, whose file is edited before the resume: exit 2
+    naming the SHA-256 (the cells would mix two models) unless --trust-changed-problem."""
+    src = tmp_path / "lin.py"
+    src.write_text("import jax.numpy as jnp\nfrom contin import Problem\n"
+                   "problem = Problem(lambda x, p: jnp.array([p['a'] * x[0] - x[1], "
+                   "x[0] + p['a'] * x[1]]), x0=[0.1, 0.0], params={'a': -1.0, 'b': 0.0})\n")
+    args = ["scan", src, "--x", "a=-1:-0.5:4", "--y", "b=0:1:2", "--t-end", "5", "--dt", "0.05",
+            "--mode", "cells", "--chunk", "2", "--no-lyapunov", "-o", "s.h5", "--quiet"]
+    calls = [0]
+
+    def after_one_chunk():
+        calls[0] += 1
+        return calls[0] > 1
+
+    monkeypatch.setattr(contin.interrupt, "stop_requested", after_one_chunk)
+    code, out, err = cli(*args)
+    assert code == 130 and (tmp_path / "s.partial.h5").exists(), err
+    monkeypatch.undo()
+    monkeypatch.chdir(tmp_path)
+    src.write_text(src.read_text() + "# edited\n")
+    code, out, err = cli(*args)
+    assert code == 2 and "SHA-256" in one_line(err)
+    code, out, err = cli(*args, "--trust-changed-problem")
+    assert code == 0, err
+    assert (tmp_path / "s.h5").exists() and not (tmp_path / "s.partial.h5").exists()
