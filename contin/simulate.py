@@ -215,6 +215,9 @@ def _initial_state(problem: Problem, x0) -> np.ndarray:
                          f"{problem.n} states ({', '.join(problem.state_names)})")
     if not np.all(np.isfinite(x)):
         raise InputError(f"x0 contains non-finite values {x.tolist()}")
+    bad = problem.outside_bounds(x, x)
+    if bad:
+        raise InputError(f"x0 is outside the range where {problem.name} is defined: {bad}")
     return x
 
 

@@ -435,6 +435,7 @@ def test_a_label_that_is_not_there_lists_the_labels(cli, tmp_path, lorenz_file):
     (["analyze", "aki_wheelset", "--stop", "-5"], "'v'"),
     (["eq", "wang_bogie", "--param", "v", "--set", "mu=0.12", "--stop", "170",
       "--x0", "y_w1=0.05"], "y_w1"),
+    (["simulate", "wang_bogie", "--set", "v=100", "--x0", "y_w1=0.05", "--t-end", "1"], "y_w1"),
 ])
 def test_values_outside_a_models_domain_are_refused(cli, args, name):
     """--set v=0 where the model divides by v, --stop beyond the domain, x0 outside the contact
