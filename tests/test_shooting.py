@@ -50,7 +50,7 @@ def test_dense_and_gmres_give_the_same_wheelset_cycles(wheelset_cycles):
     from the monodromy formed by 4 JVPs) equal those read off the dense Jacobian."""
     d, g = wheelset_cycles["dense"], wheelset_cycles["gmres"]
     assert d.settings["linear"] == "dense" and g.settings["linear"] == "gmres"
-    assert d.status == g.status == "completed"
+    assert d.status == g.status == "max_steps"   # WHEELSET_SETTINGS: 32 steps, past the LPC
     # the same Newton iteration counts => the same step-size sequence
     np.testing.assert_array_equal(d.newton_iterations, g.newton_iterations)
     assert len(d) == len(g)
@@ -121,7 +121,7 @@ def test_dense_and_gmres_hopf_normal_form_cycles_are_exact(hopf_normal_form_cycl
     exp(−2μT) (to RK4's error with 400 steps per period: measured 3.2e-9 relative in the
     period)."""
     for lin, br in hopf_normal_form_cycles.items():
-        assert br.settings["linear"] == lin and br.status == "completed"
+        assert br.settings["linear"] == lin and br.status == "max_steps"   # 15 steps
         mu = br.values
         np.testing.assert_allclose(br.period, 2 * math.pi / (1 + 0.5 * mu), rtol=1e-8)
         radius = np.max(br.maximum, axis=1)  # max over 400 samples of x (= r on a circle)

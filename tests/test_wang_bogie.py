@@ -146,9 +146,9 @@ def test_bad_input(bogie):
         bogie.with_params(v=-5.0)
     with pytest.raises(InputError, match="unknown parameter"):
         bogie.with_params(speed=80.0)
-    # the branch stops at the admissible bound instead of running into v <= 0
-    eq = contin.equilibria(bogie.with_params(v=20.0), "v", stop=-10.0)
-    assert eq.values.min() > 0
+    # a stop value outside the admissible range is refused before the run
+    with pytest.raises(InputError, match="running speed"):
+        contin.equilibria(bogie.with_params(v=20.0), "v", stop=-10.0)
     # outside the contact table the field is NaN, not an extrapolation
     x = jnp.zeros(14).at[0].set(0.0125)
     assert np.isnan(np.asarray(bogie.f(x, jnp.asarray(bogie.param_vector())))[1])
