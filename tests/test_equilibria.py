@@ -273,3 +273,23 @@ def test_rightmost_eigenvalues_by_arnoldi_find_the_same_hopf(wheelset_branch):
     assert ha == pytest.approx(hd[:4], abs=1e-9)
     assert arnoldi.eigenvalues.shape[1] == 8
     assert few.special("H", 1).params["B"] == pytest.approx(2.0, abs=1e-9)
+
+
+def test_rightmost_eigenvalues_of_a_diffusion_spectrum():
+    """The 1-D Brusselator (problems/brusselator_1d.py, 400 states): its rightmost eigenvalues are
+    a cluster 3e-3 apart at one end of a spectrum 400 wide, and every other one belongs to a mode
+    antisymmetric about the middle (orthogonal to a constant start vector). Shift-invert Arnoldi
+    must give the same 12 rightmost as dense eigvals, before and after the first Hopf point."""
+    import jax
+
+    from contin.equilibria import _rightmost
+    from problems import brusselator_1d as b1
+
+    N = 200
+    for B in (1.9, b1.hopf(N)[0], 2.1):
+        prob = b1.make(N=N, B=B)
+        pv = jnp.asarray(prob.param_vector())
+        A = np.asarray(jax.jacfwd(lambda x: prob.f(x, pv))(jnp.asarray(b1.homogeneous(N, 1.0, B))))
+        dense = np.linalg.eigvals(A)
+        dense = dense[np.lexsort((-dense.imag, -dense.real))][:12]
+        np.testing.assert_allclose(_rightmost(A, 12), dense, atol=1e-10)
