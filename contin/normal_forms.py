@@ -123,6 +123,13 @@ def hopf_coefficients(A, x, args, B, C, omega_guess: float, state_names=None, f=
     field. Returns ``l1 = None`` with a ``reason`` when the forms are not finite, or (given the
     field ``f``) when finite differences show that ``f`` is not three times differentiable at the
     point (:func:`third_derivative_diverges`).
+
+    ``degenerate``: l1 = 0 within its error, ``|Re c1| <= 1e-10 M + 1e4 ε max(ω, ‖A‖_F)``. ``M`` is
+    the size of the terms of c1, whose rounding (amplified by the solves with ``A``, ``2iω − A``)
+    is relative to it. The absolute floor is for terms that are themselves tiny, where a relative
+    test is 0/0: at van der Pol's μ = 0 every term is O(μ) and the located point has μ ≈ 1e-17,
+    so c1 ≈ 1e-18 of either sign. With ``|q| = 1``, Re c1 is the cubic part of the radial rate at
+    unit amplitude; below rounding (with a margin) of the linear rates ω, ‖A‖ it is zero.
     """
     A = np.asarray(A, dtype=float)
     n = A.shape[0]
@@ -149,8 +156,9 @@ def hopf_coefficients(A, x, args, B, C, omega_guess: float, state_names=None, f=
     parts = [Cqqqb, -2 * complex_form(B, x, args, q, h11),
              complex_form(B, x, args, np.conj(q), h20)]
     c1 = 0.5 * np.vdot(p, sum(parts))
-    # size of the terms that cancel in c1: Re(c1) below 1e-10 of it counts as zero (degenerate)
+    # size of the terms that cancel in c1, and the error of Re c1 (see the docstring)
     magnitude = 0.5 * sum(abs(np.vdot(p, t)) for t in parts)
+    error = 1e-10 * magnitude + 1e4 * np.finfo(float).eps * max(omega, float(np.linalg.norm(A)))
     if not np.isfinite(c1):
         bad2 = sorted(set(np.flatnonzero(~np.isfinite(Bqq) | ~np.isfinite(Bqqb)).tolist()))
         bad3 = sorted(set(np.flatnonzero(~np.isfinite(Cqqqb)).tolist()) - set(bad2))
@@ -169,7 +177,7 @@ def hopf_coefficients(A, x, args, B, C, omega_guess: float, state_names=None, f=
                   "|F| F term at zero such as creep saturation at zero creep"))
         return out
     out.update(c1=complex(c1), l1=float(c1.real / omega),
-               degenerate=bool(abs(c1.real) <= 1e-10 * magnitude))
+               degenerate=bool(abs(c1.real) <= error))
     return out
 
 

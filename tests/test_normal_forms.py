@@ -345,7 +345,7 @@ def test_fold_normal_form(fold):
     """Reference: x' = μ − x² (problems/fold.py) is its own normal form: LP at μ = 0, x = 0 with
     q = (1, 0) (largest component positive), p = (1, 0), a = ½·(−2) = −1."""
     eq = fold
-    assert eq.status == "completed"
+    assert eq.status == "left_window"  # it turns at the fold: mu = -1 is never reached
     assert eq.labels().count("LP1") == 1 and "LP2" not in eq.labels()
     lp = eq.point("LP1")
     assert lp.converged
@@ -387,7 +387,7 @@ def test_fold_coefficient_transformed(transformed_fold):
     B(q, q) = 2a₀ m/|m|², and with ⟨p, q⟩ = 1: a = ½⟨p, B(q, q)⟩ = a₀/|m| = 1.5/√5. Here p and q
     are not coordinate vectors and p ≠ q."""
     eq = transformed_fold
-    assert eq.status == "completed"
+    assert eq.status == "left_window"  # it turns at the fold: mu = 1 is never reached
     lp = eq.point("LP1")
     assert lp.converged
     assert abs(lp.params["mu"]) < 1e-8
@@ -411,3 +411,37 @@ def test_l1_undefined_where_the_field_is_not_three_times_differentiable():
     assert "not three times differentiable" in h.data["reason"]
     assert "derivatives of the equation for w" in h.data["reason"]
     assert h.params["mu"] == pytest.approx(0.0, abs=1e-10)
+
+
+@pytest.mark.parametrize("mu0, stop", [(-0.5, 0.5), (-0.3, 0.7), (0.5, -0.5)])
+def test_van_der_pol_hopf_at_mu_0_is_degenerate(mu0, stop):
+    """x' = y, y' = −x + μy − μx²y: at μ = 0 the field is linear, so l1 = 0 exactly; the located H
+    has μ ≈ 1e-17 and every term of c1 is O(μ), so a test relative to the terms alone is 0/0 and
+    called it sub- or supercritical by the sign of the rounding (issue 11)."""
+    def vdp(x, p):
+        return jnp.array([x[1], -x[0] + p["mu"] * x[1] - p["mu"] * x[0] ** 2 * x[1]])
+
+    prob = contin.Problem(vdp, x0=[0.0, 0.0], params={"mu": mu0}, name="van_der_pol_mu")
+    (h,) = contin.equilibria(prob, "mu", stop=stop).special("H")
+    assert h.params["mu"] == pytest.approx(0.0, abs=1e-12)
+    assert h.data["omega"] == pytest.approx(1.0, rel=1e-12)
+    assert abs(h.data["l1"]) < 1e-14
+    assert h.data["hopf_type"] == "degenerate"
+
+
+@pytest.mark.parametrize("eps", [1.0, 1e-6])
+def test_small_but_genuine_l1_is_not_degenerate(eps):
+    """x' = y, y' = −x + μy − εx²y has a genuine Hopf at μ = 0 however small ε is: Re c1 is G&H's
+    (3.4.11) value (g_uuv = −2ε: −ε/8, doubled by ⟨q, q⟩ = 1), and the degeneracy floor (rounding of ω = 1) does not
+    swallow ε = 1e-6."""
+    def vdp(x, p):
+        return jnp.array([x[1], -x[0] + p["mu"] * x[1] - eps * x[0] ** 2 * x[1]])
+
+    prob = contin.Problem(vdp, x0=[0.0, 0.0], params={"mu": -0.5}, name=f"van_der_pol_{eps:g}")
+    (h,) = contin.equilibria(prob, "mu", stop=0.5).special("H")
+    T = np.zeros((2, 2, 2, 2))
+    sym3(T, 1, 0, 0, 1, -2.0 * eps)                                  # d³(−ε x² y)
+    a_gh = gh_planar_a(np.array([[0.0, 1.0], [-1.0, 0.0]]), np.zeros((2, 2, 2)), T)
+    assert a_gh == pytest.approx(-eps / 4, rel=1e-12)
+    assert h.data["c1"][0] == pytest.approx(a_gh, rel=1e-9)
+    assert h.data["hopf_type"] == "supercritical"
