@@ -368,8 +368,6 @@ def load(path: str, problem=None, trust_changed_problem: bool = False) -> Branch
     if problem is not None:
         b._given, b._trust = problem, bool(trust_changed_problem)
         _ = b.problem  # check it now: a mismatch is the user's to see at once
-    elif trust_changed_problem:
-        b._trust = True
     return b
 
 
@@ -452,20 +450,25 @@ def joined(old: Branch, new: Branch) -> Branch:
                   status=new.status, message=new.message, stats=stats)
 
 
+def resume_source(path) -> str:
+    """The file a resume of ``-o NAME.h5`` reads: ``NAME.partial.h5`` (an interrupted run) when
+    there is one, else ``NAME.h5`` (a run that failed or hit max_steps)."""
+    from .io import partial_path
+
+    path = os.fspath(path)
+    part = path if path.endswith(".partial.h5") else partial_path(path)
+    for p in (part, path):
+        if os.path.exists(p):
+            return p
+    raise InputError(f"nothing to resume: neither {part} nor {path} exists")
+
+
 def resumable(resume, kind: str, problem_name: str, param: str, problem=None) -> Branch:
     """The branch an interrupted or unfinished run left (a :class:`Branch`, its file, or
     ``NAME.h5`` whose ``NAME.partial.h5`` exists), checked to be of this kind, problem and
     parameter and not already at its stop value."""
-    from .io import partial_path
-
     if not isinstance(resume, Branch):
-        path = os.fspath(resume)
-        part = partial_path(path)
-        if not path.endswith(".partial.h5") and os.path.exists(part):
-            path = part
-        if not os.path.exists(path):
-            raise InputError(f"nothing to resume: neither {part} nor {path} exists")
-        resume = load(path, problem=problem)
+        resume = load(resume_source(resume), problem=problem)
     old = resume
     if old.kind != kind or old.param != param or old.problem_name != problem_name:
         raise InputError(

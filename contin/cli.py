@@ -367,15 +367,11 @@ def po_cmd(
     if win is not None and (len(win) != 2 or not win[0] < win[1]):
         raise InputError(f"--window {window!r}: expected LO,HI with LO < HI")
     if resume:
-        from .branch import load
-        from .io import partial_path
+        from .branch import load, resume_source
 
         if not out:
             raise InputError("--resume needs -o FILE naming the branch file to continue")
-        path = partial_path(out) if os.path.exists(partial_path(out)) else out
-        if not os.path.exists(path):
-            raise InputError(f"nothing to resume: neither {partial_path(out)} nor {out} exists")
-        old = load(path, problem=problem, trust_changed_problem=trust)
+        old = load(resume_source(out), problem=problem, trust_changed_problem=trust)
         given = {k: v for k, v in dict(ds=ds, ds_max=ds_max, ds_min=ds_min,
                                        max_steps=max_steps).items() if v is not None}
         prog, on_point = _progress(quiet or as_json, old.param, float(old.values[-1]), stop)
@@ -942,11 +938,12 @@ def sweep_cmd(
     "interrupted"; sweeps do not resume, run the command again to redo them), exit 130 (143)."""
     import contextlib
 
-    from .io import OutputLock, check_output, partial_path, remove_quietly
+    from .io import RunOutput, check_output
 
     if out:
         check_output(out, (".h5",), what="sweep")
-    with OutputLock(out) if out else contextlib.nullcontext():
+    # sweeps do not resume: an earlier interrupted sweep's NAME.partial.h5 is simply replaced
+    with RunOutput(out, resuming=True) if out else contextlib.nullcontext() as output:
         _enable_cache()
         from .problem import load_problem
         from .simulate import check_settings, check_times, coexistence, save_sweeps, sweep
@@ -968,11 +965,8 @@ def sweep_cmd(
         stopped = any(r.interrupted for r in runs.values())
         flags = coexistence(up, runs["down"]) if both and not stopped else None
         written = None
-        if out and not stopped:
-            written = save_sweeps(out, prob, runs, flags)
-            remove_quietly(partial_path(out))    # an earlier interrupted sweep's values
-        elif out and any(len(r.values) for r in runs.values()):
-            written = save_sweeps(partial_path(out), prob, runs, flags)
+        if out and (not stopped or any(len(r.values) for r in runs.values())):
+            written = output.finish(lambda p: save_sweeps(p, prob, runs, flags), stopped)
     status = "interrupted" if stopped else "completed"
     summary = {"kind": "sweep", "problem": prob.name, "param": name, "status": status,
                "file": written, **{k: r.summary() for k, r in runs.items()}}

@@ -23,7 +23,6 @@ import contextlib
 import contextvars
 import dataclasses
 import math
-import os
 
 import jax
 import jax.numpy as jnp
@@ -694,8 +693,7 @@ class LPCCurve(HopfCurve):
 
 
 def _lpc_curve(start: SpecialPoint, param: str, stop: float, settings=None, *,
-               log: bool | None = None, problem=None, shooting=None, on_point=None,
-               p1_max=None) -> Branch:
+               log: bool | None = None, problem=None, shooting=None, on_point=None) -> Branch:
     """Continue a fold of cycles (``LPC`` of a cycle branch) in its parameter and ``param``: the
     nonlinear critical speed as a function of a second parameter. Single shooting, dense."""
     from .cycles import Shooting
@@ -704,7 +702,7 @@ def _lpc_curve(start: SpecialPoint, param: str, stop: float, settings=None, *,
     if isinstance(start, SpecialPoint) and start.type == "GH":
         lpc = _lpc_near_gh(start, param, problem, shooting)
         branch = _lpc_curve(lpc, param, stop, settings, log=log, problem=lpc.problem,
-                            shooting=shooting, on_point=on_point, p1_max=p1_max)
+                            shooting=shooting, on_point=on_point)
         branch.special_points[0].data["reason"] = (
             f"near {start.label}: the fold of the cycles born at the GH point, found on a cycle "
             f"branch at {param}={lpc.params[param]:.8g}")
@@ -865,15 +863,9 @@ def _with_output(kind, impl, start, param, stop, settings, output, checkpoint_se
             return branch
     old = resume
     if not isinstance(old, Branch):
-        from .branch import load
-        from .io import partial_path
+        from .branch import load, resume_source
 
-        path = os.fspath(old)
-        if not path.endswith(".partial.h5") and os.path.exists(partial_path(path)):
-            path = partial_path(path)
-        if not os.path.exists(path):
-            raise InputError(f"nothing to resume: neither {partial_path(path)} nor {path} exists")
-        old = load(path, problem=problem, trust_changed_problem=trust)
+        old = load(resume_source(old), problem=problem, trust_changed_problem=trust)
     p1, p2 = old.varying
     old = resumable(old, kind, old.problem_name, p2)
     prob = load_problem(problem) if problem is not None else old.problem
@@ -898,7 +890,9 @@ def _with_output(kind, impl, start, param, stop, settings, output, checkpoint_se
                         param=p1, problem=prob.with_params(**{k: v for k, v in params.items()
                                                               if k in prob.params}))
     settings = resumed_settings(old, settings)
-    kw.update(log=old.settings.get("log"), p1_max=old.settings.get("p1_max"))
+    kw["log"] = old.settings.get("log")
+    if kind != "lpc_curve":  # the LPC curve has no p1 limit
+        kw["p1_max"] = old.settings.get("p1_max")
     with (RunOutput(output, checkpoint_seconds, resuming=True) if output
           else contextlib.nullcontext()) as out:
         token = _OUTPUT.set((out, old))

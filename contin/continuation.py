@@ -438,7 +438,7 @@ def run(curve, start: Point, correct: Corrector, settings: Settings, stop: float
             xmax = float(np.max(np.abs(new.u[: curve.n_state]))) if curve.n_state else 0.0
             if not math.isfinite(xmax) or xmax > settings.x_bound:
                 status = "diverged"
-                message = ((f"the state became non-finite at " if not math.isfinite(xmax) else
+                message = (("the state became non-finite at " if not math.isfinite(xmax) else
                             f"the branch left the state range |x| <= {settings.x_bound:.3g} "
                             "(it grows without bound) at ")
                            + f"{curve.param_name}={_shown(curve, new.u[k]):.10g}"

@@ -18,7 +18,6 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import math
-import os
 import warnings
 from dataclasses import dataclass
 
@@ -637,15 +636,9 @@ def _resume_cycles(resume, stop, settings, *, problem, store_orbits, on_point, o
         old = resume
         problem = load_problem(problem) if problem is not None else old.problem
     else:
-        from .branch import load
-        from .io import partial_path
+        from .branch import load, resume_source
 
-        path = os.fspath(resume)
-        if not path.endswith(".partial.h5") and os.path.exists(partial_path(path)):
-            path = partial_path(path)
-        old = load(path, problem=problem) if os.path.exists(path) else None
-        if old is None:
-            raise InputError(f"nothing to resume: neither {partial_path(path)} nor {path} exists")
+        old = load(resume_source(resume), problem=problem)
         problem = old.problem
     old = resumable(old, "cycles", problem.name, old.param)
     param = old.param
@@ -753,7 +746,7 @@ def _build(points, hits, status, message, reason, stats, curve: CycleCurve, stor
         "residual_norm": np.array([pt.residual_norm for pt in points]),
     }
     base = dict(problem.params)
-    sps, counter = [], {}
+    sps = []
 
     def special(typ, index, data, converged):
         params = dict(base)

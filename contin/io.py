@@ -22,6 +22,8 @@ import tempfile
 import time
 from typing import Callable, Iterable
 
+import numpy as np
+
 from .errors import InputError
 
 #: the extensions each kind of output accepts (docs/cli.md)
@@ -331,3 +333,39 @@ def reading(path: str):
         msg = str(e).splitlines()[0] if str(e) else type(e).__name__
         raise InputError(f"{path}: damaged or incomplete contin file ({type(e).__name__}: "
                          f"{msg})") from None
+
+
+def str_attr(h, name: str, path: str, default=None) -> str:
+    """A string attribute, with a one-line error when it is missing (and no default)."""
+    if name not in h.attrs:
+        if default is not None:
+            return default
+        raise InputError(f"{path}: damaged contin file (attribute {name!r} is missing)")
+    v = h.attrs[name]
+    return v.decode() if isinstance(v, bytes) else str(v)
+
+
+def dataset(h, name: str, path: str, shape: tuple, dtype=float) -> np.ndarray:
+    """Dataset ``name`` read whole and checked against ``shape`` (``None``: any length)."""
+    if name not in h:
+        raise InputError(f"{path}: damaged contin file (dataset {name!r} is missing)")
+    a = np.asarray(h[name][()])
+    if a.ndim != len(shape) or any(want is not None and got != want
+                                   for got, want in zip(a.shape, shape)):
+        want = "(" + ", ".join("any" if w is None else str(w) for w in shape) + ")"
+        raise InputError(f"{path}: damaged contin file (dataset {name!r} has shape "
+                         f"{a.shape}, expected {want})")
+    if dtype is float:
+        if a.dtype.kind not in "fiub":
+            raise InputError(f"{path}: damaged contin file (dataset {name!r} is not numeric)")
+        a = a.astype(float)
+    return a
+
+
+def json_list(h, name: str, path: str, length: int | None = None, default=None) -> list:
+    """A JSON attribute that must be a list (of ``length`` items)."""
+    v = json_attr(h, name, path, default)
+    if not isinstance(v, list) or (length is not None and len(v) != length):
+        what = "a list" if length is None else f"a list of {length}"
+        raise InputError(f"{path}: damaged contin file (attribute {name!r} is not {what})")
+    return v

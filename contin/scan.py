@@ -66,10 +66,11 @@ import numpy as np
 
 from . import interrupt
 from .errors import InputError
-from .io import atomic_h5, check_output, open_h5, partial_path, reading, remove_quietly
+from .io import (RunOutput, atomic_h5, check_output, dataset, json_list, open_h5, reading,
+                 str_attr)
 from .problem import Problem, load_problem
-from .simulate import (_dataset, _json_list, _num, _positive, _str_attr, check_settings,
-                       check_times, classify, problem_identity, simulate, simulate_batch)
+from .simulate import (_num, _positive, check_kick, check_settings, check_times, classify,
+                       problem_identity, simulate, simulate_batch)
 
 #: ``format_version`` of the scan files this contin writes (and the newest it reads)
 SCAN_FORMAT = 2
@@ -300,12 +301,7 @@ def _resolve(problem, x, y, t_end, transient, mode, direction, x0, params, simul
                          f"{', '.join(sorted(allowed))}")
     settings = {k: v for k, v in (simulate_kw or {}).items() if k != "section"}
     check_settings(**settings, who="scan: ")
-    try:
-        kick = float(kick)
-    except (TypeError, ValueError):
-        raise InputError(f"scan: kick must be a number >= 0, got {kick!r}") from None
-    if not (math.isfinite(kick) and kick >= 0):
-        raise InputError(f"scan: kick must be a finite number >= 0, got {kick:g}")
+    kick = check_kick(kick, "scan: ")
     x0v = _initial_state(base, x0)
     definition = {
         "problem": problem.name, "params": {k: float(v) for k, v in base.params.items()
@@ -537,29 +533,29 @@ def load_scan(path: str) -> ScanResult:
     with reading(path), open_h5(path, ("scan",), newest=SCAN_FORMAT, what="scan file") as h:
         d = _definition(json_attr(h, "definition", path), path)
         nx, ny = int(d["x"][3]), int(d["y"][3])
-        surfaces = _json_list(h, "surfaces", path)
+        surfaces = json_list(h, "surfaces", path)
         k = len(surfaces)
-        xv = _dataset(h, "x_values", path, (nx,))
-        yv = _dataset(h, "y_values", path, (ny,))
+        xv = dataset(h, "x_values", path, (nx,))
+        yv = dataset(h, "y_values", path, (ny,))
         res = _empty(d, xv, yv, surfaces)
-        res.impact_surfaces = _json_list(h, "impact_surfaces", path, default=surfaces)
-        res.problem_identity = _str_attr(h, "problem_identity", path, "") or None
-        done = _dataset(h, "done", path, (ny, nx), dtype=None)
+        res.impact_surfaces = json_list(h, "impact_surfaces", path, default=surfaces)
+        res.problem_identity = str_attr(h, "problem_identity", path, "") or None
+        done = dataset(h, "done", path, (ny, nx), dtype=None)
         if done.dtype != bool:
             raise InputError(f"{path}: damaged scan file (dataset 'done' is not boolean)")
         res.done = done
-        tc = _dataset(h, "type_code", path, (ny, nx), dtype=None)
+        tc = dataset(h, "type_code", path, (ny, nx), dtype=None)
         if tc.dtype.kind not in "iu" or not np.isin(tc, list(TYPE_NAMES)).all():
             raise InputError(f"{path}: damaged scan file (dataset 'type_code' holds codes "
                              f"other than {sorted(TYPE_NAMES)})")
         res.type_code = tc.astype(np.int8)
-        n = _dataset(h, "n", path, (ny, nx), dtype=None)
+        n = dataset(h, "n", path, (ny, nx), dtype=None)
         if n.dtype.kind not in "iu":
             raise InputError(f"{path}: damaged scan file (dataset 'n' is not integer)")
         res.n = n.astype(np.int64)
-        res.period = _dataset(h, "period", path, (ny, nx))
-        res.impacts = _dataset(h, "impacts", path, (ny, nx, k))
-        res.max_impact_velocity = _dataset(h, "max_impact_velocity", path, (ny, nx, k))
+        res.period = dataset(h, "period", path, (ny, nx))
+        res.impacts = dataset(h, "impacts", path, (ny, nx, k))
+        res.max_impact_velocity = dataset(h, "max_impact_velocity", path, (ny, nx, k))
         for key in ("label", "hint", "status", "reason"):
             if key not in h:
                 raise InputError(f"{path}: damaged scan file (dataset {key!r} is missing)")
@@ -695,7 +691,9 @@ def scan(problem, x=("v", 0.0, 1.0, 2), y=("mu", 0.0, 1.0, 2), *, t_end: float,
         raise InputError(f"scan: n_workers must be a whole number >= 1, got {n_workers!r}")
     batch = int(chunk)
     surfaces = list(problem.surface_names)
-    partial = None if path is None else partial_path(path)
+    # the caller (the CLI) holds the output's lock; a partial file here is always resumed
+    out = None if path is None else RunOutput(path, lock=False, resuming=True)
+    partial = None if out is None else out.partial
     res, replaces = None, None
     if partial is not None and os.path.exists(partial):
         old = load_scan(partial)
@@ -739,13 +737,8 @@ def scan(problem, x=("v", 0.0, 1.0, 2), y=("mu", 0.0, 1.0, 2), *, t_end: float,
     def save():
         """The partial file after a chunk; the final file (the partial one removed) at the
         end."""
-        if path is None:
-            return
-        if res.complete:
-            save_scan(res, path)
-            remove_quietly(partial)
-        else:
-            save_scan(res, partial)
+        if out is not None:
+            out.finish(lambda p: save_scan(res, p), interrupted=not res.complete)
 
     def finish(i, records):
         _store(res, records)

@@ -35,6 +35,7 @@ import numpy as np
 
 from .errors import InputError, NumericalError
 from .integrate import solve, trajectory, trajectory_batched
+from .io import dataset, json_list, str_attr
 from .problem import Problem, load_problem
 
 #: traces of the compiled integrators, per problem name (tests count recompilations with it)
@@ -251,6 +252,17 @@ def _whole(value, name: str, least: int, who: str = "") -> int:
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < least:
         raise InputError(f"{who}{name} must be a whole number >= {least}, got {value!r}")
     return int(value)
+
+
+def check_kick(kick, who: str = "") -> float:
+    """The relative kick given to a carried-over state: a finite number >= 0."""
+    try:
+        kick = float(kick)
+    except (TypeError, ValueError):
+        raise InputError(f"{who}kick must be a number >= 0, got {kick!r}") from None
+    if not (math.isfinite(kick) and kick >= 0):
+        raise InputError(f"{who}kick must be a finite number >= 0, got {kick:g}")
+    return kick
 
 
 def check_settings(method: str = "dopri5", dt=None, rtol=1e-9, atol=1e-12, max_events=4096,
@@ -770,44 +782,8 @@ def save_trajectory(traj: Trajectory, path: str, motion: Motion | None = None) -
     return atomic_h5(path, fill)
 
 
-def _str_attr(h, name: str, path: str, default=None) -> str:
-    if name not in h.attrs:
-        if default is not None:
-            return default
-        raise InputError(f"{path}: damaged contin file (attribute {name!r} is missing)")
-    v = h.attrs[name]
-    return v.decode() if isinstance(v, bytes) else str(v)
-
-
-def _dataset(h, name: str, path: str, shape: tuple, dtype=float) -> np.ndarray:
-    """Dataset ``name`` read whole and checked against ``shape`` (``None``: any length)."""
-    if name not in h:
-        raise InputError(f"{path}: damaged contin file (dataset {name!r} is missing)")
-    a = np.asarray(h[name][()])
-    if a.ndim != len(shape) or any(want is not None and got != want
-                                   for got, want in zip(a.shape, shape)):
-        want = "(" + ", ".join("any" if w is None else str(w) for w in shape) + ")"
-        raise InputError(f"{path}: damaged contin file (dataset {name!r} has shape "
-                         f"{a.shape}, expected {want})")
-    if dtype is float:
-        if a.dtype.kind not in "fiub":
-            raise InputError(f"{path}: damaged contin file (dataset {name!r} is not numeric)")
-        a = a.astype(float)
-    return a
-
-
-def _json_list(h, name: str, path: str, length: int | None = None, default=None) -> list:
-    from .io import json_attr
-
-    v = json_attr(h, name, path, default)
-    if not isinstance(v, list) or (length is not None and len(v) != length):
-        what = "a list" if length is None else f"a list of {length}"
-        raise InputError(f"{path}: damaged contin file (attribute {name!r} is not {what})")
-    return v
-
-
 def _state_names(h, path: str) -> list:
-    names = _json_list(h, "state_names", path)
+    names = json_list(h, "state_names", path)
     if not names or not all(isinstance(n, str) for n in names):
         raise InputError(f"{path}: damaged contin file (attribute 'state_names' is not a list "
                          "of names)")
@@ -822,7 +798,7 @@ def _identity(h, path: str) -> dict:
         ident = json_attr(h, "problem_identity", path)
         if isinstance(ident, dict):
             return ident
-    return {"kind": "unknown", "name": _str_attr(h, "problem", path)}
+    return {"kind": "unknown", "name": str_attr(h, "problem", path)}
 
 
 def load_trajectory(path: str) -> dict:
@@ -843,25 +819,25 @@ def load_trajectory(path: str) -> dict:
         if not isinstance(params, dict):
             raise InputError(f"{path}: damaged contin file (attribute 'params' is not a dict)")
         motion = json_attr(h, "motion", path) if "motion" in h.attrs else None
-        t = _dataset(h, "t", path, (None,))
-        st = _dataset(h, "section_times", path, (None,))
-        out = {"problem": _str_attr(h, "problem", path), "problem_identity": _identity(h, path),
-               "params": params, "state_names": names, "status": _str_attr(h, "status", path),
-               "message": _str_attr(h, "message", path, ""),
+        t = dataset(h, "t", path, (None,))
+        st = dataset(h, "section_times", path, (None,))
+        out = {"problem": str_attr(h, "problem", path), "problem_identity": _identity(h, path),
+               "params": params, "state_names": names, "status": str_attr(h, "status", path),
+               "message": str_attr(h, "message", path, ""),
                "t_end": float(h.attrs["t_end"]), "transient": float(h.attrs["transient"]),
-               "motion": motion, "t": t, "x": _dataset(h, "x", path, (len(t), n)),
+               "motion": motion, "t": t, "x": dataset(h, "x", path, (len(t), n)),
                "section_times": st,
-               "section_points": _dataset(h, "section_points", path, (len(st), n)),
-               "x0": _dataset(h, "x0", path, (n,)), "x_end": _dataset(h, "x_end", path, (n,)),
+               "section_points": dataset(h, "section_points", path, (len(st), n)),
+               "x0": dataset(h, "x0", path, (n,)), "x_end": dataset(h, "x_end", path, (n,)),
                "impacts": {}}
         if out["status"] == "ok":      # format 1
             out["status"] = "completed"
         for name in (h["impacts"] if "impacts" in h else ()):
             pre = f"impacts/{name}/"
-            it = _dataset(h, pre + "t", path, (None,))
+            it = dataset(h, pre + "t", path, (None,))
             out["impacts"][name] = {
-                "t": it, "x": _dataset(h, pre + "x", path, (len(it), n)),
-                "velocity": _dataset(h, pre + "velocity", path, (len(it),))}
+                "t": it, "x": dataset(h, pre + "x", path, (len(it), n)),
+                "velocity": dataset(h, pre + "velocity", path, (len(it),))}
     return out
 
 
@@ -922,12 +898,7 @@ def sweep(problem, param: str, values, t_end: float, *, transient: float = 0.0, 
     check_times(t_end, transient, "sweep: ")
     allowed = {"method", "dt", "rtol", "atol", "max_events", "n_samples", "max_steps"}
     check_settings(**{k: v for k, v in simulate_kw.items() if k in allowed}, who="sweep: ")
-    try:
-        kick = float(kick)
-    except (TypeError, ValueError):
-        raise InputError(f"sweep: kick must be a number >= 0, got {kick!r}") from None
-    if not (math.isfinite(kick) and kick >= 0):
-        raise InputError(f"sweep: kick must be a finite number >= 0, got {kick:g}")
+    kick = check_kick(kick, "sweep: ")
     base = dict(params or {})
     if param in base:
         raise InputError(f"sweep: params sets {param!r}, which the sweep varies")
@@ -1045,34 +1016,34 @@ def load_sweeps(path: str) -> dict:
         params = json_attr(h, "params", path)
         if not isinstance(params, dict):
             raise InputError(f"{path}: damaged contin file (attribute 'params' is not a dict)")
-        out = {"problem": _str_attr(h, "problem", path), "problem_identity": _identity(h, path),
-               "param": _str_attr(h, "param", path), "params": params, "state_names": names,
-               "impact_surfaces": _json_list(h, "impact_surfaces", path, default=[]),
-               "status": _str_attr(h, "status", path, "completed"), "coexistence": None,
+        out = {"problem": str_attr(h, "problem", path), "problem_identity": _identity(h, path),
+               "param": str_attr(h, "param", path), "params": params, "state_names": names,
+               "impact_surfaces": json_list(h, "impact_surfaces", path, default=[]),
+               "status": str_attr(h, "status", path, "completed"), "coexistence": None,
                "runs": {}}
         for k in ("up", "down"):
             if k not in h:
                 continue
-            values = _dataset(h, f"{k}/values", path, (None,))
+            values = dataset(h, f"{k}/values", path, (None,))
             n = len(values)
             g = h[k]
 
             def series(name):
                 if name not in g:
                     return {}
-                return {s: [_dataset(h, f"{k}/{name}/{s}/{i:05d}", path, (None,))
+                return {s: [dataset(h, f"{k}/{name}/{s}/{i:05d}", path, (None,))
                             for i in range(n)] for s in g[name]}
 
-            status = _json_list(g, "status", path, default=[])
+            status = json_list(g, "status", path, default=[])
             if status and len(status) != n:
                 raise InputError(f"{path}: damaged contin file ({k}/status has {len(status)} "
                                  f"entries for {n} values)")
             out["runs"][k] = {
-                "values": values, "amplitude": _dataset(h, f"{k}/amplitude", path, (n, ns)),
-                "motions": _json_list(g, "motions", path, n),
+                "values": values, "amplitude": dataset(h, f"{k}/amplitude", path, (n, ns)),
+                "motions": json_list(g, "motions", path, n),
                 "status": ["completed" if s == "ok" else s for s in status],
                 "interrupted": bool(g.attrs.get("interrupted", False)),
-                "section": [_dataset(h, f"{k}/section/{i:05d}", path, (None, ns))
+                "section": [dataset(h, f"{k}/section/{i:05d}", path, (None, ns))
                             for i in range(n)],
                 "impact_velocity": series("impact_velocity"),
                 "impact_side": series("impact_side")}
@@ -1080,7 +1051,7 @@ def load_sweeps(path: str) -> dict:
             raise InputError(f"{path}: damaged contin file (no sweep run 'up' or 'down' in it)")
         if "coexistence" in h:
             first = next(iter(out["runs"].values()))
-            out["coexistence"] = _dataset(h, "coexistence", path, (len(first["values"]),),
+            out["coexistence"] = dataset(h, "coexistence", path, (len(first["values"]),),
                                           dtype=bool)
     return out
 
