@@ -1,0 +1,5 @@
+"""``python -m contin.cli``."""
+
+from . import main
+
+main()
