@@ -96,7 +96,8 @@ class Branch:
     def __init__(self, kind: str, param: str, arrays: dict, special_points: list, *,
                  problem=None, problem_name: str = "", identity: dict | None = None,
                  params: dict | None = None, state_names=(), varying=None, settings=None,
-                 status: str = "completed", message: str = "", stats=None, version=None):
+                 status: str = "completed", message: str = "", stats=None, version=None,
+                 units=None):
         self.kind = kind
         self.param = param
         self.arrays = {k: np.asarray(v) for k, v in arrays.items()}
@@ -111,6 +112,9 @@ class Branch:
         self._trust = False
         self.params = dict(params or {})
         self.state_names = tuple(state_names)
+        #: ``{name: unit}`` of the problem's parameters, states and ``"t"`` (contin.units)
+        self.units = dict(units if units is not None else
+                          getattr(problem, "units", None) or {})
         self.varying = list(varying or [param])
         self.settings = dict(settings or {})
         self.status = status
@@ -207,6 +211,7 @@ class Branch:
         return {"kind": self.kind, "problem": self.problem_name, "param": self.param,
                 "n_points": len(self), "file": file, "status": self.status,
                 "message": self.message, "problem_identity": _jsonable(self.identity),
+                "units": dict(self.units),
                 "special_points": [sp.to_dict() for sp in self.special_points]}
 
     def __repr__(self):
@@ -231,6 +236,7 @@ class Branch:
             a["problem_identity"] = json.dumps(_jsonable(self.identity))
             a["params"] = json.dumps(_jsonable(self.params))
             a["state_names"] = json.dumps(list(self.state_names))
+            a["units"] = json.dumps(dict(self.units))
             a["varying"] = json.dumps(self.varying)
             a["settings"] = json.dumps(_jsonable(self.settings))
             a["status"] = self.status
@@ -307,7 +313,8 @@ def _header(f, path: str) -> dict:
                                                                              path),
             "varying": json_attr(f, "varying", path, default=[str(_attr(f, "param"))]),
             "settings": json_attr(f, "settings", path, default={}),
-            "stats": json_attr(f, "stats", path, default={})}
+            "stats": json_attr(f, "stats", path, default={}),
+            "units": json_attr(f, "units", path, default={})}
 
 
 def load(path: str, problem=None, trust_changed_problem: bool = False) -> Branch:
@@ -363,7 +370,7 @@ def load(path: str, problem=None, trust_changed_problem: bool = False) -> Branch
                identity=head["identity"], params=head["params"],
                state_names=head["state_names"], varying=head["varying"],
                settings=head["settings"], status=head["status"], message=head["message"],
-               stats=head["stats"], version=head["contin_version"])
+               stats=head["stats"], version=head["contin_version"], units=head["units"])
     b.file = path
     if problem is not None:
         b._given, b._trust = problem, bool(trust_changed_problem)
@@ -447,7 +454,7 @@ def joined(old: Branch, new: Branch) -> Branch:
     return Branch(new.kind, new.param, arrays, sps, problem=new._problem,
                   problem_name=new.problem_name, identity=new.identity, params=new.params,
                   state_names=new.state_names, varying=new.varying, settings=new.settings,
-                  status=new.status, message=new.message, stats=stats)
+                  status=new.status, message=new.message, stats=stats, units=new.units)
 
 
 def resume_source(path) -> str:

@@ -55,6 +55,9 @@ class Problem:
         range); branches stop with ``bounds_note`` in the message when a solution leaves it.
     param_bounds : optional ``{param: (lo, hi, what)}``: open intervals of admissible values
         (e.g. a speed > 0); other values are refused, and branches stop at the bounds.
+    units : optional ``{name: unit}`` for parameters and states, and ``"t"`` for time (e.g.
+        ``{"v": "m/s", "kx": "N/m", "y": "m", "t": "s"}``): shown in tables, JSON, files and plot
+        axes (:mod:`contin.units`; contin never converts, the numbers are in these units).
     """
 
     def __init__(
@@ -71,6 +74,7 @@ class Problem:
         bounds: Mapping[str, tuple[float, float]] | None = None,
         bounds_note: str = "",
         param_bounds: Mapping[str, tuple[float, float, str]] | None = None,
+        units: Mapping[str, str] | None = None,
     ):
         require_x64()
         if not callable(vector_field):
@@ -117,6 +121,9 @@ class Problem:
             self.param_bounds[k] = (lo, hi, str(b[2]) if len(b) > 2 else k)
         for k, v in self.params.items():
             self.check_value(k, v)
+        from .units import check_units
+
+        self.units = check_units(units, tuple(self.params) + self.state_names)
         self.description = description
         self.source: str | None = None  # how it was loaded (file, module:attr, built-in name)
         # what a file records of it (never code): see `identity` and docs/reliability.md

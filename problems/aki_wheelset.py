@@ -70,6 +70,16 @@ PARAMS = {
     "beta_psipsipsi": 0.0,
 }
 
+#: units of every parameter and state, and of time (SI)
+UNITS = {
+    "v": "m/s", "m": "kg", "I": "kg m^2", "f11": "N", "f22": "N", "a": "m", "r0": "m",
+    "gamma": "", "ky": "N/m", "kx": "N/m", "L": "m",
+    "alpha_yyy": "N/m^3", "alpha_yypsi": "N/(m^2 rad)", "alpha_ypsipsi": "N/(m rad^2)",
+    "alpha_psipsipsi": "N/rad^3", "beta_yyy": "N/m^2", "beta_yypsi": "N/(m rad)",
+    "beta_ypsipsi": "N/rad^2", "beta_psipsipsi": "N m/rad^3",
+    "y": "m", "dy": "m/s", "psi": "rad", "dpsi": "rad/s", "t": "s",
+}
+
 problem = Problem(
     aki_wheelset,
     x0=[0.0, 0.0, 0.0, 0.0],
@@ -78,6 +88,7 @@ problem = Problem(
     name="aki_wheelset",
     section=(lambda x, p: x[0], +1),
     symmetry=[[-1, 0, 0, 0], [0, -1, 0, 0], [0, 0, -1, 0], [0, 0, 0, -1]],
+    units=UNITS,
     # where the field is defined: v, m, I, r0 are divided by; a, L are half-distances
     param_bounds={"v": (0.0, math.inf, "forward speed, m/s"),
                   "m": (0.0, math.inf, "wheelset mass, kg"),

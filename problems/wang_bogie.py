@@ -101,6 +101,18 @@ PARAMS = {
     "N": 55860.0, "htw": 0.10, "hbt": 0.35, "spin": 1.0,
 }
 
+#: units of every parameter and state, and of time (SI; mu and the spin factor are pure numbers)
+UNITS = {
+    "v": "m/s", "mu": "", "mw": "kg", "Iwy": "kg m^2", "Iwz": "kg m^2", "mt": "kg",
+    "Itx": "kg m^2", "Itz": "kg m^2", "k1x": "N/m", "k1y": "N/m", "k1z": "N/m", "c1x": "N s/m",
+    "c1y": "N s/m", "c1z": "N s/m", "k2x": "N/m", "k2y": "N/m", "k2z": "N/m", "c2x": "N s/m",
+    "c2y": "N s/m", "c2z": "N s/m", "dw": "m", "ds": "m", "lt": "m", "a0": "m", "k0": "N/m",
+    "eta": "m", "G": "Pa", "N": "N", "htw": "m", "hbt": "m", "spin": "",
+    "y_w1": "m", "dy_w1": "m/s", "y_w2": "m", "dy_w2": "m/s", "psi_w1": "rad",
+    "dpsi_w1": "rad/s", "psi_w2": "rad", "dpsi_w2": "rad/s", "y_t": "m", "dy_t": "m/s",
+    "psi_t": "rad", "dpsi_t": "rad/s", "phi_t": "rad", "dphi_t": "rad/s", "t": "s",
+}
+
 STATES = ("y_w1", "dy_w1", "y_w2", "dy_w2", "psi_w1", "dpsi_w1", "psi_w2", "dpsi_w2",
           "y_t", "dy_t", "psi_t", "dpsi_t", "phi_t", "dphi_t")
 
@@ -191,7 +203,7 @@ def make(table: ContactTable | None = None, name: str = "wang_bogie") -> Problem
                     lambda x, p: wheelsets(x, p)[4].ravel() - 3.0}
     prob = Problem(
         vector_field, x0=[0.0] * 14, params=PARAMS, state=STATES, name=name,
-        surfaces=surfaces,
+        surfaces=surfaces, units=UNITS,
         section=(lambda x, p: x[8], +1),  # the seed's Σ1: y_t = 0 crossed with dy_t > 0
         bounds={"y_w1": (-contacts.y_max, contacts.y_max),
                 "y_w2": (-contacts.y_max, contacts.y_max)},

@@ -16,7 +16,20 @@ import numpy as np
 import typer
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
+                  rich_markup_mode="markdown",
                   help="Numerical continuation and bifurcation analysis on JAX.")
+
+#: ``-q/--quiet`` and ``-v/--verbose``, on every subcommand (docs/cli.md, the option table)
+QUIET_OPTION = typer.Option(False, "--quiet", "-q", help="no progress and no notes on stderr "
+                            "(errors still go there)")
+VERBOSE_OPTION = typer.Option(False, "--verbose", "-v", help="a line per step on stderr "
+                              "(step, parameter, Newton iterations, step size) and each special "
+                              "point as it is located")
+
+
+def examples(*commands: str) -> str:
+    """The epilog of a subcommand's ``--help``: worked examples, one command each."""
+    return "**Examples**\n\n" + "\n\n".join(f"    {c}" for c in commands)
 
 
 def _err(msg: str) -> None:
