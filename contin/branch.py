@@ -206,6 +206,14 @@ class Branch:
         cols["special"] = label
         return pd.DataFrame(cols)
 
+    def table(self, columns=None, points: str = "special"):
+        """``(headers, rows)``: the special points (``points="all"``: every point) in named
+        columns with units — what the CLI prints (:mod:`contin.tables`; ``columns`` as for
+        ``--columns``, e.g. ``["label", "v", "period", "amplitude:y", "multipliers"]``)."""
+        from .tables import table
+
+        return table(self, columns, points)
+
     def to_dict(self, file: str | None = None) -> dict:
         """The ``--json`` summary (contract 3)."""
         return {"kind": self.kind, "problem": self.problem_name, "param": self.param,

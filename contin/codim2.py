@@ -842,6 +842,13 @@ def _run(curve, first, correct, settings, s_stop, window, bounds, on_point, fini
     if old is not None and old.tangent.shape[1] >= 2:
         if float(first.t[-2:] @ old.tangent[-1][-2:]) < 0:
             first.t = -first.t
+    if on_point is not None:  # the caller sees both parameters in their own units (not log10)
+        user = on_point
+
+        def on_point(i, pt):
+            shown = cont.Point(np.concatenate([pt.u[:-2], curve.params_at(pt.u)]), pt.t, pt.J,
+                               pt.newton_iterations, pt.residual_norm, pt.ds, pt.info)
+            user(i, shown)
     on_pt, on_hit = recorder(out, old, lambda pts, hits: finish(cont.Run(
         pts, hits, "interrupted", "partial curve (still running)", 0.0, {})), on_point)
     return cont.run(curve, first, correct, settings, s_stop, window, on_point=on_pt,

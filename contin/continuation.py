@@ -60,7 +60,7 @@ class Settings:
     locate_tol: float = 1e-13        # relative arclength tolerance for locating special points
     max_locate_iter: int = 80
     detect: bool = True              # locate special points
-    direction: int | None = None     # +1/-1: initial sense of the parameter; None: towards stop
+    direction: int | str | None = None  # 'up'/'down' (+1/-1): initial sense of the parameter; None: towards stop
     x_bound: float = 1e8             # the branch ends (failure) where |x|_inf exceeds this
     span_factor: float = 1.0         # parameter window beyond [start, stop], in units of |stop-start|
 
@@ -85,8 +85,11 @@ class Settings:
             raise InputError(f"settings: span_factor must be >= 0, got {self.span_factor}")
         if self.fast_newton_iter < 0 or self.max_locate_iter < 1:
             raise InputError("settings: need fast_newton_iter >= 0 and max_locate_iter >= 1")
+        if self.direction in ("up", "down"):  # the CLI's words (object.__setattr__: frozen)
+            object.__setattr__(self, "direction", 1 if self.direction == "up" else -1)
         if self.direction not in (None, 1, -1):
-            raise InputError(f"settings: direction must be +1, -1 or None, got {self.direction}")
+            raise InputError(f"settings: direction must be 'up', 'down' (+1, -1) or None, got "
+                             f"{self.direction!r}")
 
     def replace(self, **kw) -> "Settings":
         return dataclasses.replace(self, **kw)
@@ -97,7 +100,8 @@ class Settings:
         ds = self.ds if self.ds is not None else min(span / 200, ds_max)
         ds_min = self.ds_min if self.ds_min is not None else 1e-12 * max(span, 1e-300)
         if not ds_min <= ds <= ds_max:
-            raise InputError(f"settings: need ds_min <= ds <= ds_max, got {ds_min}, {ds}, {ds_max}")
+            raise InputError(f"settings: need --ds-min <= --ds <= --ds-max (ds_min <= ds <= ds_max), "
+                             f"got {ds_min}, {ds}, {ds_max}")
         return self.replace(ds=ds, ds_min=ds_min, ds_max=ds_max)
 
 
@@ -371,8 +375,8 @@ def run(curve, start: Point, correct: Corrector, settings: Settings, stop: float
                         f"Newton's method failed at the minimum step ds_min={settings.ds_min:.3g} "
                         f"near {curve.param_name}={_shown(curve, cur.u[k]):.10g}"
                         + (f" (GMRES relative residual {lres:.2e})" if not correct.dense else "")
-                        + "; try a smaller ds_min, a tighter ds_max, or more Newton iterations "
-                        "(max_newton_iter)"
+                        + "; try a smaller --ds-min, a smaller --ds-max (Settings(ds_min=..., "
+                        "ds_max=...)), or more Newton iterations (Settings(max_newton_iter=...))"
                     )
                     break
             if status == "newton_failed":

@@ -262,8 +262,8 @@ class CycleCurve:
                         f"period {T:.6g}): the branch is probably approaching a homoclinic "
                         "orbit; more shooting segments extend it")
             return ("newton_failed", f"the trivial Floquet multiplier is {pt.info['trivial_error']:.2e}"
-                    " away from 1: the integration is too coarse (raise Shooting.steps or "
-                    "segments)")
+                    " away from 1: the integration is too coarse (raise --steps or --segments; in "
+                    "Python Shooting(steps=..., segments=...))")
         return None
 
     def _data(self, pt: Point) -> dict:
@@ -565,7 +565,7 @@ def _from_start(start, problem, param, stop, settings, sh, span, p0, n, m, windo
         first = correct(u_pred, t0, 0.0)
         if first is None:
             raise NumericalError(f"Newton's method did not converge on the period-doubled orbit "
-                                 f"at {start.label}; try another Shooting(initial_amplitude=...)")
+                                 f"at {start.label}; try another --initial-amplitude (Shooting(initial_amplitude=...))")
         first.info = curve.describe(first)
         curve.accept(first)
         sh = sh2
@@ -624,7 +624,7 @@ def _follow(curve, first, correct, stop, window, ignore, reason, meta, store_orb
     worst = float(np.max(branch.trivial_error))
     if worst > 1e-5:
         warnings.warn(f"the trivial Floquet multiplier is up to {worst:.2e} away from 1 on this "
-                      "branch: the multipliers are inaccurate; raise Shooting.steps",
+                      "branch: the multipliers are inaccurate; raise --steps (Shooting(steps=...))",
                       RuntimeWarning, stacklevel=3)
     return branch
 

@@ -59,7 +59,6 @@ import json
 import math
 import os
 import sys
-import time
 from typing import Callable, Mapping
 
 import numpy as np
@@ -724,15 +723,16 @@ def scan(problem, x=("v", 0.0, 1.0, 2), y=("mu", 0.0, 1.0, 2), *, t_end: float,
     chunks = _chunks(definition, res.done, int(chunk))
     total = int(res.done.size)
     n_done0 = int(res.done.sum())
-    t0 = time.perf_counter()
+
+    from .progress import Progress
+
+    prog = Progress(f"scan {definition['problem']}", total=total, initial=n_done0,
+                    quiet=not progress)
 
     def report(done, where):
-        """A progress line on stderr: cells done, elapsed time, ETA from the rate so far."""
-        el = time.perf_counter() - t0
-        rate = (done - n_done0) / el if el > 0 else 0.0
-        eta = (total - done) / rate if rate > 0 else float("nan")
-        print(f"scan {definition['problem']}: {done}/{total} cells ({100 * done / total:.0f}%), "
-              f"{where}, {el:.1f} s elapsed, ETA {eta:.1f} s", file=sys.stderr, flush=True)
+        """Cells done, elapsed time, ETA from this run's rate (contin.progress: a bar on a
+        terminal, a line every ~10 s otherwise)."""
+        prog.update(done=done, detail=where)
 
     def save():
         """The partial file after a chunk; the final file (the partial one removed) at the
@@ -760,39 +760,37 @@ def scan(problem, x=("v", 0.0, 1.0, 2), y=("mu", 0.0, 1.0, 2), *, t_end: float,
         if path is not None and os.path.exists(partial):
             save()      # every cell was done but not yet renamed (a stop at the very end)
         return res
-    if scheduler is None:
-        last = [time.perf_counter()]
+    with prog:  # a bar on a terminal, lines every ~10 s in a log
+        if scheduler is None:
+            def column(i, n_in_chunk):
+                # within a long rows-mode chunk (contin.progress decides when a line is due)
+                if progress:
+                    report(int(res.done.sum()) + n_in_chunk, f"in chunk {i + 1}/{len(chunks)}")
 
-        def column(i, n_in_chunk):
-            # within a long rows-mode chunk: a line at most every 30 s
-            if progress and time.perf_counter() - last[0] >= 30.0:
-                last[0] = time.perf_counter()
-                report(int(res.done.sum()) + n_in_chunk, f"in chunk {i + 1}/{len(chunks)}")
+            for i, cells in enumerate(chunks):
+                if stop():
+                    return stopped()
+                finish(i, run_chunk(problem, definition, cells, batch,
+                                    on_column=lambda n, i=i: column(i, n), stop=stop))
+            return stopped() if not res.complete and stop() else res
 
-        for i, cells in enumerate(chunks):
-            if stop():
-                return stopped()
-            finish(i, run_chunk(problem, definition, cells, batch,
-                                on_column=lambda n, i=i: column(i, n), stop=stop))
-        return stopped() if not res.complete and stop() else res
+        client, cluster = _client(scheduler, timeout, n_workers)
+        try:
+            from dask.distributed import as_completed
 
-    client, cluster = _client(scheduler, timeout, n_workers)
-    try:
-        from dask.distributed import as_completed
-
-        spec = _portable(problem)
-        if isinstance(spec, Problem):
-            # sent once per worker, so its compiled integrator is built once there, not per task
-            spec = client.scatter(spec, broadcast=True)
-        futs = {client.submit(run_chunk, spec, definition, cells, batch, pure=False): i
-                for i, cells in enumerate(chunks)}
-        for fut in as_completed(list(futs)):
-            finish(futs[fut], fut.result())
-            if stop() and not res.complete:
-                client.cancel(list(futs))
-                return stopped()
-    finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
-    return res
+            spec = _portable(problem)
+            if isinstance(spec, Problem):
+                # sent once per worker, so its compiled integrator is built once there, not per task
+                spec = client.scatter(spec, broadcast=True)
+            futs = {client.submit(run_chunk, spec, definition, cells, batch, pure=False): i
+                    for i, cells in enumerate(chunks)}
+            for fut in as_completed(list(futs)):
+                finish(futs[fut], fut.result())
+                if stop() and not res.complete:
+                    client.cancel(list(futs))
+                    return stopped()
+        finally:
+            client.close()
+            if cluster is not None:
+                cluster.close()
+        return res

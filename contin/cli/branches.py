@@ -6,10 +6,19 @@ from typing import List, Optional
 
 import typer
 
-from .common import (_PROBLEM_OPTION, _TRUST_OPTION, _check_out, _enable_cache, _finish, _guard, _load_start, _parse_floats, _parse_sets, _parse_x0, _progress, _settings, _state_vector, app)
+from .common import (COLUMNS_OPTION, QUIET_OPTION, VERBOSE_OPTION, _PROBLEM_OPTION,
+                     _TRUST_OPTION, _check_out, _enable_cache, _finish, _guard, _load_start,
+                     _parse_direction, _parse_sets, _parse_window, _parse_x0, _progress,
+                     _settings, _state_vector, app, examples)
+
+from ..tables import check_columns
+
+_DIRECTION_HELP = "up or down: the sense the parameter starts in (default: towards --stop)"
 
 
-@app.command("eq")
+@app.command("eq", epilog=examples(
+    "contin eq aki_wheelset --param v --stop 400 -o eq.h5      # H1: the linear critical speed",
+    "contin eq lorenz -p r --stop 30 --start-from origin.h5:BP1 -o c.h5   # switch at a BP"))
 @_guard
 def eq_cmd(
     problem: str = typer.Argument(..., help="problem file, module:attr, or built-in name"),
@@ -18,15 +27,18 @@ def eq_cmd(
     start_from: Optional[str] = typer.Option(None, "--start-from", help="FILE:LABEL to restart "
                                              "from (a BP switches branches)"),
     set_: Optional[List[str]] = typer.Option(None, "--set", help="NAME=VALUE parameter override"),
-    x0: Optional[str] = typer.Option(None, "--x0", help="start state, comma separated"),
+    x0: Optional[str] = typer.Option(None, "--x0", help="start state: n comma-separated numbers "
+                                     "or NAME=VALUE,... over the problem's x0"),
     out: Optional[str] = typer.Option(None, "-o", "--output", help="branch file (.h5)"),
     as_json: bool = typer.Option(False, "--json", help="print one JSON object on stdout"),
     ds: Optional[float] = typer.Option(None, "--ds", help="initial arclength step"),
-    ds_max: Optional[float] = typer.Option(None, "--ds-max"),
-    ds_min: Optional[float] = typer.Option(None, "--ds-min"),
-    max_steps: Optional[int] = typer.Option(None, "--max-steps", min=1),
-    direction: Optional[int] = typer.Option(None, "--direction", help="+1 or -1"),
-    quiet: bool = typer.Option(False, "--quiet", "-q", help="no progress display"),
+    ds_max: Optional[float] = typer.Option(None, "--ds-max", help="largest arclength step"),
+    ds_min: Optional[float] = typer.Option(None, "--ds-min", help="smallest arclength step"),
+    max_steps: Optional[int] = typer.Option(None, "--max-steps", min=1, help="most steps"),
+    direction: Optional[str] = typer.Option(None, "--direction", help=_DIRECTION_HELP),
+    columns: Optional[str] = COLUMNS_OPTION,
+    quiet: bool = QUIET_OPTION,
+    verbose: bool = VERBOSE_OPTION,
     resume: bool = typer.Option(False, "--resume", help="continue the run in the -o file "
                                 "(NAME.partial.h5 of an interrupted run, or a branch that "
                                 "failed or hit --max-steps) from its last point"),
@@ -49,8 +61,9 @@ def eq_cmd(
     start = _load_start(start_from, prob, trust) if start_from else None
     if start is not None and sets:
         start.params = {**start.params, **sets}
+    check_columns("equilibria", columns, [param], prob.state_names)
     x = _state_vector(prob, _parse_x0(x0))
-    settings = _settings(ds, ds_max, ds_min, max_steps, direction)
+    settings = _settings(ds, ds_max, ds_min, max_steps, _parse_direction(direction))
     old = None
     if resume:
         from ..branch import resumable
@@ -62,11 +75,11 @@ def eq_cmd(
         old = resumable(out, "equilibria", prob.name, param, problem=prob)
     p0 = (float(old.values[-1]) if old is not None else
           start.params.get(param, prob.params[param]) if start is not None else prob.params[param])
-    prog, on_point = _progress(quiet or as_json, param, p0, stop)
-    with prog:
+    with _progress("eq", quiet or as_json, param, p0, stop, prob.units, verbose,
+                   settings.max_steps) as prog:
         branch = equilibria(prob, param, stop, start=start, settings=settings, x0=x,
-                            on_point=on_point, output=out, resume=old)
-    _finish(branch, as_json)
+                            on_point=prog.on_point, output=out, resume=old)
+    _finish(branch, as_json, columns, quiet)
 
 
 def _shooting(segments, steps, method, linear, amplitude, max_period):
@@ -78,7 +91,10 @@ def _shooting(segments, steps, method, linear, amplitude, max_period):
     return Shooting(**kw)
 
 
-@app.command("po")
+@app.command("po", epilog=examples(
+    "contin po eq.h5:H1 --stop 200 -o po.h5        # hunting cycles from H1 to their fold (LPC)",
+    "contin po beq.h5:h1 --stop 170 --window v=30:200 --columns label,v,frequency,"
+    "amplitude:y_w1,multipliers -o bpo.h5"))
 @_guard
 def po_cmd(
     start_from: str = typer.Argument(..., help="FILE:LABEL of an H point (equilibrium branch) or "
@@ -98,17 +114,21 @@ def po_cmd(
                                               "equilibrium); default: chosen from l1"),
     max_period: Optional[float] = typer.Option(None, "--max-period", help="end where the period "
                                                "exceeds this multiple of the first one"),
-    direction: Optional[int] = typer.Option(None, "--direction", help="+1/-1: side of a "
-                                            "pitchfork (BPC) branch"),
+    direction: Optional[str] = typer.Option(None, "--direction", help="up or down: the sense "
+                                            "the parameter starts in (from a BPC: the side of "
+                                            "the pitchfork)"),
     store_orbits: int = typer.Option(8, "--store-orbits", min=0, help="orbits kept for plots"),
-    window: Optional[str] = typer.Option(None, "--window", help="LO,HI: the branch also ends "
-                                         "where the parameter leaves this interval (default: "
-                                         "the start-stop interval widened by its length)"),
-    ds: Optional[float] = typer.Option(None, "--ds"),
-    ds_max: Optional[float] = typer.Option(None, "--ds-max"),
-    ds_min: Optional[float] = typer.Option(None, "--ds-min"),
-    max_steps: Optional[int] = typer.Option(None, "--max-steps", min=1),
-    quiet: bool = typer.Option(False, "--quiet", "-q"),
+    window: Optional[str] = typer.Option(None, "--window", help="NAME=LO:HI: the branch also "
+                                         "ends where the parameter NAME (the continued one) "
+                                         "leaves this interval (default: the start-stop "
+                                         "interval widened by its length)"),
+    ds: Optional[float] = typer.Option(None, "--ds", help="initial arclength step"),
+    ds_max: Optional[float] = typer.Option(None, "--ds-max", help="largest arclength step"),
+    ds_min: Optional[float] = typer.Option(None, "--ds-min", help="smallest arclength step"),
+    max_steps: Optional[int] = typer.Option(None, "--max-steps", min=1, help="most steps"),
+    columns: Optional[str] = COLUMNS_OPTION,
+    quiet: bool = QUIET_OPTION,
+    verbose: bool = VERBOSE_OPTION,
     resume: bool = typer.Option(False, "--resume", help="continue the run in the -o file "
                                 "(NAME.partial.h5 of an interrupted run, or a branch that "
                                 "failed or hit --max-steps) from its last orbit"),
@@ -122,36 +142,37 @@ def po_cmd(
     from ..cycles import cycles
     from ..errors import InputError
 
-    settings = _settings(ds, ds_max, ds_min, max_steps, direction)
-    win = _parse_floats(window, "--window")
-    if win is not None and (len(win) != 2 or not win[0] < win[1]):
-        raise InputError(f"--window {window!r}: expected LO,HI with LO < HI")
+    settings = _settings(ds, ds_max, ds_min, max_steps, _parse_direction(direction))
     if resume:
         from ..branch import load, resume_source
 
         if not out:
             raise InputError("--resume needs -o FILE naming the branch file to continue")
         old = load(resume_source(out), problem=problem, trust_changed_problem=trust)
+        check_columns("cycles", columns, [old.param], old.state_names)
         given = {k: v for k, v in dict(ds=ds, ds_max=ds_max, ds_min=ds_min,
                                        max_steps=max_steps).items() if v is not None}
-        prog, on_point = _progress(quiet or as_json, old.param, float(old.values[-1]), stop)
-        with prog:
+        with _progress("po", quiet or as_json, old.param, float(old.values[-1]), stop,
+                       old.units, verbose, max_steps) as prog:
             branch = cycles(None, stop, given or None, resume=old, store_orbits=store_orbits,
-                            on_point=on_point, output=out)
-        _finish(branch, as_json)
+                            on_point=prog.on_point, output=out)
+        _finish(branch, as_json, columns, quiet)
         return
     sp = _load_start(start_from, problem, trust)
     sh = _shooting(segments, steps, method, linear, amplitude, max_period)
     p = param or sp.param
-    prog, on_point = _progress(quiet or as_json, p, sp.params.get(p, 0.0), stop)
-    with prog:
+    win = _parse_window(window, p)
+    check_columns("cycles", columns, [p], sp.problem.state_names)
+    units = getattr(sp.problem, "units", {})
+    with _progress("po", quiet or as_json, p, sp.params.get(p, 0.0), stop, units, verbose,
+                   settings.max_steps) as prog:
         branch = cycles(sp, stop, settings, param=param, shooting=sh, store_orbits=store_orbits,
-                        on_point=on_point, output=out, window=tuple(win) if win else None)
-    _finish(branch, as_json)
+                        on_point=prog.on_point, output=out, window=win)
+    _finish(branch, as_json, columns, quiet)
 
 
 def _curve_cmd(kind, start_from, param, stop, log, out, as_json, ds, ds_max, max_steps, quiet,
-               resume, problem, trust):
+               resume, problem, trust, columns=None, verbose=False):
     from .. import codim2
     from ..errors import InputError
 
@@ -162,12 +183,17 @@ def _curve_cmd(kind, start_from, param, stop, log, out, as_json, ds, ds_max, max
             raise InputError("--resume needs -o FILE naming the curve file to continue")
         given = {k: v for k, v in dict(ds=ds, ds_max=ds_max, max_steps=max_steps).items()
                  if v is not None}
-        branch = fn(None, param, stop, given or None, output=out, resume=out, problem=problem,
-                    trust_changed_problem=trust)
+        with _progress(f"{kind}-curve", quiet or as_json, param, None, stop, None, verbose,
+                       max_steps) as prog:
+            branch = fn(None, param, stop, given or None, output=out, resume=out,
+                        problem=problem, trust_changed_problem=trust, on_point=prog.on_point)
     else:
         sp = _load_start(start_from, problem, trust)
-        branch = fn(sp, param, stop, settings, log=log, output=out)
-    _finish(branch, as_json)
+        check_columns(f"{kind}_curve", columns, [sp.param, param], sp.problem.state_names)
+        with _progress(f"{kind}-curve", quiet or as_json, param, sp.params.get(param), stop,
+                       getattr(sp.problem, "units", {}), verbose, settings.max_steps) as prog:
+            branch = fn(sp, param, stop, settings, log=log, output=out, on_point=prog.on_point)
+    _finish(branch, as_json, columns, quiet)
 
 
 def _curve_options(kind: str, what: str):
@@ -178,11 +204,13 @@ def _curve_options(kind: str, what: str):
         log: Optional[bool] = typer.Option(None, "--log/--no-log", help="continue in log10 of "
                                            "the parameter (default: automatic for wide ranges)"),
         out: Optional[str] = typer.Option(None, "-o", "--output", help="curve file (.h5)"),
-        as_json: bool = typer.Option(False, "--json"),
-        ds: Optional[float] = typer.Option(None, "--ds"),
-        ds_max: Optional[float] = typer.Option(None, "--ds-max"),
-        max_steps: Optional[int] = typer.Option(None, "--max-steps", min=1),
-        quiet: bool = typer.Option(False, "--quiet", "-q"),
+        as_json: bool = typer.Option(False, "--json", help="print one JSON object on stdout"),
+        ds: Optional[float] = typer.Option(None, "--ds", help="initial arclength step"),
+        ds_max: Optional[float] = typer.Option(None, "--ds-max", help="largest arclength step"),
+        max_steps: Optional[int] = typer.Option(None, "--max-steps", min=1, help="most steps"),
+        columns: Optional[str] = COLUMNS_OPTION,
+        quiet: bool = QUIET_OPTION,
+        verbose: bool = VERBOSE_OPTION,
         resume: bool = typer.Option(False, "--resume", help="continue the curve in the -o file "
                                     "(interrupted, failed or at --max-steps) towards --stop"),
         problem: Optional[str] = _PROBLEM_OPTION,
@@ -191,16 +219,22 @@ def _curve_options(kind: str, what: str):
         _check_out(out)
         _enable_cache()
         _curve_cmd(kind, start_from, param, stop, log, out, as_json, ds, ds_max, max_steps, quiet,
-                   resume, problem, trust)
+                   resume, problem, trust, columns, verbose)
 
     return command
 
 
 app.command("hopf-curve", help="Continue a Hopf point (H) in two parameters: l1 along the curve, "
-            "GH (with l2), ZH, BT, and the end where the first parameter diverges.")(
+            "GH (with l2), ZH, BT, and the end where the first parameter diverges.",
+            epilog=examples("contin hopf-curve eq.h5:H1 --param kx --stop 1e9 -o hc.h5",
+                            "contin hopf-curve eq.h5:h1 -p kx --stop 1e6 --json"))(
     _guard(_curve_options("hopf", "an H point of an equilibrium branch")))
-app.command("fold-curve", help="Continue a fold (LP) in two parameters: CP, BT, ZH.")(
+app.command("fold-curve", help="Continue a fold (LP) in two parameters: CP, BT, ZH.",
+            epilog=examples("contin fold-curve eq.h5:LP1 --param beta2 --stop 1 -o fc.h5",
+                            "contin fold-curve eq.h5:lp1 -p beta2 --stop -1 --json"))(
     _guard(_curve_options("fold", "an LP point of an equilibrium branch")))
 app.command("lpc-curve", help="Continue a fold of cycles (LPC) in two parameters: the nonlinear "
-            "critical speed against a second parameter.")(
+            "critical speed against a second parameter.",
+            epilog=examples("contin lpc-curve po.h5:LPC1 --param kx --stop 1e9 -o lc.h5",
+                            "contin lpc-curve po.h5:lpc1 -p kx --stop 5e6 --json"))(
     _guard(_curve_options("lpc", "an LPC point of a cycle branch")))

@@ -19,12 +19,33 @@ app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_
                   rich_markup_mode="markdown",
                   help="Numerical continuation and bifurcation analysis on JAX.")
 
+def _version_callback(value: bool):
+    if value:
+        from .. import __version__
+
+        print(f"contin {__version__}")
+        raise typer.Exit(0)
+
+
+@app.callback()
+def _root(version: bool = typer.Option(False, "--version", callback=_version_callback,
+                                       is_eager=True, help="print contin's version and exit")):
+    """Numerical continuation and bifurcation analysis on JAX: equilibria (LP, H with l1, BP),
+    limit cycles (LPC, PD, NS, BPC, GR), two-parameter curves, simulation of non-smooth systems.
+    Every command takes --help with worked examples; docs/cli.md has the option table."""
+
+
 #: ``-q/--quiet`` and ``-v/--verbose``, on every subcommand (docs/cli.md, the option table)
 QUIET_OPTION = typer.Option(False, "--quiet", "-q", help="no progress and no notes on stderr "
                             "(errors still go there)")
 VERBOSE_OPTION = typer.Option(False, "--verbose", "-v", help="a line per step on stderr "
-                              "(step, parameter, Newton iterations, step size) and each special "
-                              "point as it is located")
+                              "(step, parameter, Newton iterations, arclength step)")
+
+
+#: ``--columns`` of the commands that print a branch's table (contin.tables)
+COLUMNS_OPTION = typer.Option(None, "--columns", help="comma-separated columns of the table of "
+                              "special points, e.g. label,v,period,frequency,amplitude:y,"
+                              "multipliers (a wrong name lists the ones there are)")
 
 
 def examples(*commands: str) -> str:
@@ -131,24 +152,62 @@ def _parse_floats(text: Optional[str], what: str):
     return vals
 
 
-def _progress(quiet: bool, param: str, p0: float, stop: float):
-    """A rich progress bar on stderr, driven by the parameter's distance from the start."""
-    from rich.console import Console
-    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+def _progress(what: str, quiet: bool, param: str, p0: float, stop: float, units=None,
+              verbose: bool = False, max_steps=None):
+    """Progress of a continuation on stderr (contin.progress): a bar on a terminal, a line every
+    ~10 s in a log, a line per step with ``--verbose``; ``progress.on_point`` is the hook."""
+    from ..progress import Progress
 
-    console = Console(stderr=True)
-    prog = Progress(TextColumn("[bold]{task.description}"), BarColumn(),
-                    TextColumn("{task.fields[status]}"), TimeElapsedColumn(),
-                    console=console, transient=True, disable=quiet or not console.is_terminal)
-    span = abs(stop - p0) or 1.0
-    task = prog.add_task(f"continuing in {param}", total=span, status="")
+    return Progress(what, param=param, start=p0, stop=stop, units=units, quiet=quiet,
+                    verbose=verbose, max_steps=max_steps)
 
-    def on_point(i, pt):
-        p = float(pt.u[-1])
-        prog.update(task, completed=min(abs(p - p0), span),
-                    status=f"{param}={p:.6g}  points={i + 1}")
 
-    return prog, on_point
+def _deprecated(old: str, new: str) -> None:
+    """A flag spelling kept for one release (CHANGELOG.md): say what to write instead."""
+    _err(f"warning: {old} is deprecated and goes in contin 0.3; write {new}")
+
+
+def _parse_window(text, param: str, option: str = "--window"):
+    """``NAME=LO:HI`` (the range grammar; NAME the continued parameter) -> (LO, HI); the old
+    ``LO,HI`` still works, deprecated."""
+    from ..errors import InputError
+
+    if text is None:
+        return None
+    if "=" in text:
+        name, rng = text.split("=", 1)
+        if name.strip() != param:
+            raise InputError(f"{option} {text!r}: the window is on the continued parameter "
+                             f"{param!r}; write {option} {param}=LO:HI")
+        parts = rng.split(":")
+    else:
+        parts = text.split(",")
+        if len(parts) == 2:
+            _deprecated(f"{option} LO,HI", f"{option} {param}=LO:HI")
+    try:
+        lo, hi = (float(v) for v in parts)
+    except ValueError:
+        raise InputError(f"{option} {text!r}: expected {param}=LO:HI, e.g. "
+                         f"{option} {param}=30:200") from None
+    if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+        raise InputError(f"{option} {text!r}: expected {param}=LO:HI with finite LO < HI")
+    return lo, hi
+
+
+def _parse_direction(text, option: str = "--direction"):
+    """``up``/``down`` (the one spelling) -> +1/-1; ``+1``/``-1`` still work, deprecated."""
+    from ..errors import InputError
+
+    if text is None:
+        return None
+    t = str(text).strip().lower()
+    if t in ("up", "down"):
+        return 1 if t == "up" else -1
+    if t in ("+1", "1", "-1"):
+        word = "up" if t != "-1" else "down"
+        _deprecated(f"{option} {text}", f"{option} {word}")
+        return 1 if word == "up" else -1
+    raise InputError(f"{option} {text!r}: expected up or down")
 
 
 def _settings(ds, ds_max, ds_min, max_steps, direction):
@@ -202,26 +261,39 @@ def _console():
     return c if c.is_terminal else Console(width=120)
 
 
-def _summary(branch, file):
+def _summary(branch, file, columns=None, quiet=False):
+    """The table of special points (contin.tables: parameters and data with units), the end
+    points' reasons and where the branch was written."""
     from rich.table import Table
 
+    from ..tables import notes, table
+
     console = _console()
-    t = Table(title=f"{branch.problem_name}: {branch.kind} in {branch.param} "
+    headers, rows = table(branch, columns)
+    varying = " and ".join(branch.varying) if len(branch.varying) > 1 else branch.param
+    t = Table(title=f"{branch.problem_name}: {branch.kind} in {varying} "
                     f"({len(branch)} points, {branch.status})")
-    for col in ("label", branch.param, "x", "data"):
-        t.add_column(col)
-    t.caption = f"status {branch.status}: {branch.message}"
-    for sp in branch.special_points:
-        data = ", ".join(f"{k}={v:.6g}" if isinstance(v, float) else f"{k}={v}"
-                         for k, v in sp.data.items() if k != "c1")
-        x = "[" + ", ".join(f"{v:.4g}" for v in sp.x) + "]"
-        t.add_row(sp.label, f"{sp.params[branch.param]:.10g}", x, data)
+    numeric = [any(isinstance(r[j], (int, float)) and not isinstance(r[j], bool) for r in rows)
+               for j in range(len(headers))]
+    for h, num in zip(headers, numeric):
+        t.add_column(h, justify="right" if num else "left")
+    for r in rows:
+        t.add_row(*[fmt_cell(v) for v in r])
     console.print(t)
-    if file:
-        console.print(f"branch written to {file}")
+    if not quiet:
+        for line in notes(branch):
+            console.print(line)
+        if file:
+            console.print(f"branch written to {file}")
 
 
-def _finish(branch, as_json):
+def fmt_cell(v) -> str:
+    from ..tables import fmt
+
+    return fmt(v)
+
+
+def _finish(branch, as_json, columns=None, quiet=False):
     """Print a finished run (table or JSON), say what was kept, and exit by its status."""
     from ..continuation import FAILED
 
@@ -231,7 +303,7 @@ def _finish(branch, as_json):
         obj["exit_code"] = exit_code_for(branch.status)
         print(json.dumps(obj))
     else:
-        _summary(branch, file)
+        _summary(branch, file, columns, quiet)
     if branch.status == "interrupted":
         _err(f"interrupted: the {len(branch)} points computed are in {file}; run the same "
              "command with --resume to go on" if file else
