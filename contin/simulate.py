@@ -72,8 +72,9 @@ class Trajectory:
     transient; ``crossings``: every recorded crossing after the transient (``t``, ``surface``
     index — the section is index ``len(surface_names)`` —, ``direction``, ``x``, ``rate``);
     ``status``: ``"completed"``, ``"diverged"`` (the state or the field became non-finite),
-    ``"max_steps"`` or ``"max_events"`` (the run stopped recording); ``message`` says what
-    happened; ``stats``: work counters."""
+    ``"max_steps"`` or ``"max_events"`` (the run stopped recording), ``"interrupted"``
+    (stopped on request at ``t_reached``: ``x`` NaN past it; only with ``on_progress``);
+    ``message`` says what happened; ``stats``: work counters."""
 
     problem: Problem
     params: dict
@@ -110,10 +111,14 @@ class Motion:
     time are in ``data``); ``label``: the problem's own notation (the bogie's n-p-q per
     wheelset); ``hint``: for unidentified motion, ``"chaotic"``, ``"quasi-periodic"``,
     ``"converging"`` (still approaching an attractor: lengthen the transient),
-    ``"no-returns"`` (the trajectory does not cross the section), ``"too-short"`` (fewer than
-    ``min_returns`` returns: lengthen ``t_end``) or ``"failed"`` (the run did not
-    finish); ``lyapunov``: the largest Lyapunov exponent estimate (1/time unit) where computed;
-    ``data``: residuals and the like."""
+    ``"transient"`` (not settled: a planar motion that is neither an equilibrium nor a cycle,
+    or one whose extent still drifts), ``"no-returns"`` (the trajectory does not cross the
+    section), ``"too-short"`` (fewer than ``min_returns`` returns: lengthen ``t_end``) or
+    ``"failed"`` (the run did not finish); ``lyapunov``: the largest Lyapunov exponent
+    estimate (1/time unit) where computed; ``suggestion``: what to change for a motion that has
+    not settled or is too short to tell (hints ``"transient"``, ``"converging"``,
+    ``"too-short"``), one line in the CLI's option names; ``data``: residuals and the
+    like."""
 
     type: str
     n: int | None = None
@@ -123,6 +128,7 @@ class Motion:
     hint: str | None = None
     lyapunov: float | None = None
     data: dict = dataclasses.field(default_factory=dict)
+    suggestion: str | None = None
 
     def to_dict(self) -> dict:
         """The ``"motion"`` object of ``contin simulate --json`` (design.md, contract 3)."""
@@ -133,6 +139,8 @@ class Motion:
             d["hint"] = self.hint
         if self.lyapunov is not None:
             d["lyapunov"] = self.lyapunov
+        if self.suggestion is not None:
+            d["suggestion"] = self.suggestion
         return d
 
 
@@ -309,7 +317,8 @@ def _setup(problem, t_end, transient, method, dt, rtol, atol, section, max_event
 def simulate(problem, t_end: float, *, params: Mapping[str, float] | None = None, x0=None,
              transient: float = 0.0, method: str = "dopri5", dt: float | None = None,
              rtol: float = 1e-9, atol: float = 1e-12, section=None, max_events: int = 4096,
-             n_samples: int = 2001, max_steps: int = 1_000_000) -> Trajectory:
+             n_samples: int = 2001, max_steps: int = 1_000_000,
+             on_progress: Callable | None = None) -> Trajectory:
     """Integrate ``problem`` from ``t = 0`` to ``t_end`` (time units of the problem) and record
     the Poincaré section and the switching-surface crossings after ``transient``.
 
@@ -321,7 +330,18 @@ def simulate(problem, t_end: float, *, params: Mapping[str, float] | None = None
     recorded after the transient (surfaces and section together); ``n_samples``: output grid
     size; ``max_steps``: adaptive steps per run.  Raises :class:`InputError` on bad input; a
     failing run returns with ``status`` and ``message`` set (it does not raise).
+
+    ``on_progress(t_done, t_end)`` (times in time units from t = 0), for progress displays:
+    with ``"rk4"`` called after each compiled chunk of :data:`RK4_CHUNK` steps (the default
+    path runs the same chunks, so the trajectory is the same); with ``"dopri5"`` only after the
+    transient and at the end, because :func:`contin.integrate.solve` neither returns nor
+    accepts its adaptive step size and surface sides, so a run split into more calls would take
+    other steps than one call.  With a callback :func:`contin.interrupt.stop_requested` is
+    polled at those points: on a request the run stops with ``status = "interrupted"``,
+    keeping the trajectory up to there.
     """
+    from . import interrupt
+
     problem = load_problem(problem)
     if params:
         problem = problem.with_params(**dict(params))
@@ -345,6 +365,10 @@ def simulate(problem, t_end: float, *, params: Mapping[str, float] | None = None
             status, x_start, t_reached = int(s.status), s.x, float(s.t)
             for k in stats:
                 stats[k] += int(getattr(s, k))
+        if on_progress is not None and status == 0:
+            on_progress(t_reached, t_end)
+            if interrupt.stop_requested():
+                status = 3
         if status == 0:
             s, rates = fns["run"](x_start, jnp.asarray(T_main), *args)
             status, t_reached = int(s.status), transient + float(s.t)
@@ -364,16 +388,28 @@ def simulate(problem, t_end: float, *, params: Mapping[str, float] | None = None
             m, x_end = 0, np.asarray(x_start)
             cr = _empty_crossings(problem.n, k_sec + 1)
         truncated = m > K
-        stat = {0: "completed", 1: "max_steps", 2: "diverged"}[status]
+        stat = {0: "completed", 1: "max_steps", 2: "diverged", 3: "interrupted"}[status]
         stats["n_crossings"] = m
         lane = (xs, cr, x_end, t_reached, stat, stats, truncated)
+        if on_progress is not None and status != 3:
+            on_progress(t_reached, t_end)
     else:
         hstep, n_steps = _rk4_grid(t_end, float(dt))
         one = lambda X, hs, P: jax.tree_util.tree_map(lambda a: a[None],
                                                       fns["run"](X[0], hs, P[0]))
-        X, recs, done = _rk4_lanes(one, np.asarray(x0)[None], hstep, pvec[None], n_steps)
+        stopped = []
+
+        def between(done):
+            on_progress(t_end if done >= n_steps else done * hstep, t_end)
+            if done < n_steps and interrupt.stop_requested():
+                stopped.append(done)
+                return True
+            return False
+
+        X, recs, done = _rk4_lanes(one, np.asarray(x0)[None], hstep, pvec[None], n_steps,
+                                   None if on_progress is None else between)
         lane = _rk4_lane(fns, problem, X[0], [r[0] for r in recs], done, n_steps, hstep,
-                         transient, t_end, ts, K, pvec)
+                         transient, t_end, ts, K, pvec, stopped=bool(stopped))
     return _assemble(problem, st, x0, pvec, *lane)
 
 
@@ -464,11 +500,12 @@ def _rk4_grid(t_end, dt):
     return t_end / n_steps, n_steps
 
 
-def _rk4_lanes(run, X0, hstep, P, n_steps):
+def _rk4_lanes(run, X0, hstep, P, n_steps, between=None):
     """Fixed-step RK4 of a batch of lanes in chunks of :data:`RK4_CHUNK` steps (``run``: the
     batched chunk; the last chunk runs past the end, its extra steps are dropped).  Returns the
     step points ``(B, steps + 1, n)``, the crossing records (time from t = 0, surface,
-    direction, state; leading axes ``(B, steps)``) and the steps done."""
+    direction, state; leading axes ``(B, steps)``) and the steps done.  ``between(steps
+    done)``: called after each chunk; True stops the run there."""
     x = jnp.asarray(X0)
     X, recs, done = [np.asarray(X0)[:, None]], [], 0
     while done < n_steps:
@@ -483,17 +520,23 @@ def _rk4_lanes(run, X0, hstep, P, n_steps):
         x = jnp.asarray(xs[:, take])
         if not np.any(np.all(np.isfinite(xs[:, take]), axis=1)):
             break
+        if between is not None and between(done):
+            break
     return (np.concatenate(X, axis=1), [np.concatenate([r[i] for r in recs], axis=1)
                                         for i in range(4)], done)
 
 
-def _rk4_lane(fns, problem, X, rec, done, n_steps, hstep, transient, t_end, ts, K, pvec):
+def _rk4_lane(fns, problem, X, rec, done, n_steps, hstep, transient, t_end, ts, K, pvec,
+              stopped=False):
     """One lane of :func:`_rk4_lanes` as simulate's results: states on the output grid (linear
     interpolation of the step points, dense enough for plots), the crossings after the
-    transient, the final state, the time reached and the status."""
+    transient, the final state, the time reached and the status (``stopped``: the run was
+    stopped on request before ``n_steps``)."""
     finite = np.all(np.isfinite(X), axis=1)
     last = int(np.argmin(finite)) - 1 if not finite.all() else X.shape[0] - 1
     stat = "completed" if (finite.all() and done >= n_steps) else "diverged"
+    if stopped and finite.all():
+        stat = "interrupted"
     tgrid = np.arange(X.shape[0]) * hstep
     t_reached = float(tgrid[max(last, 0)])
     Xg = np.stack([np.interp(transient + ts, tgrid, X[:, i], right=np.nan)
@@ -523,6 +566,9 @@ def _message(problem, stat, t_reached, x_end, xs, K, settings) -> str:
     if stat == "max_steps":
         return (f"stopped at t = {t_reached:.6g}: {settings['max_steps']} steps reached; raise "
                 "max_steps or loosen rtol/atol")
+    if stat == "interrupted":
+        return (f"interrupted at t = {t_reached:.6g} on request (SIGINT/SIGTERM): the "
+                "trajectory up to there is kept")
     if stat == "max_events":
         return (f"more than {K} crossings after the transient: only the first {K} were recorded "
                 "(raise max_events or shorten t_end)")
@@ -574,11 +620,13 @@ def lyapunov(traj: Trajectory, *, time: float | None = None, interval: float | N
     ``‖x‖`` and the trajectory's extent; well above the integration error), both integrated
     with the same compiled integrator (through the switching surfaces) over ``interval``
     (default: the mean section return time, else ``time / 100``), the separation renormalised after each; the mean log growth rate over
-    ``time`` (default: ``t_end - transient``, at most 400 intervals) is the estimate, after a
+    ``time`` (default: the recorded time ``t_end - transient``, up to ``t_reached`` for an
+    interrupted run; at most 400 intervals) is the estimate, after a
     further ``discard × time`` in which the separation aligns with the most unstable direction
     (without it the projection of a random start biases short runs by ``ln κ / time``)."""
     ctx, settings = traj._ctx, traj.settings
-    T = float(time) if time is not None else traj.t_end - traj.transient
+    end = traj.t_reached if traj.status == "interrupted" else traj.t_end
+    T = float(time) if time is not None else end - traj.transient
     if interval is None:
         st = traj.section_times
         interval = float(np.mean(np.diff(st))) if len(st) > 2 else T / 100
@@ -625,7 +673,8 @@ def classify(traj: Trajectory, *, tol: float | None = None, max_period: int = 32
              repeats: int = 3,
              eq_tol: float = 1e-5, eq_atol: float = 1e-9, lyap: bool = True,
              lyap_tol: float = 0.1,
-             lyap_time: float | None = None, min_returns: int = 10) -> Motion:
+             lyap_time: float | None = None, min_returns: int = 10,
+             drift_tol: float = 0.2) -> Motion:
     """The motion ``traj`` settles on, from its section points after the transient.
 
     * ``"equilibrium"``: the trajectory's extent (max − min over the last quarter of the output
@@ -645,6 +694,16 @@ def classify(traj: Trajectory, *, tol: float | None = None, max_period: int = 32
       period count ``n`` still falling (median of the second half < 0.1 × the first half) or
       ``λ T_r < −lyap_tol``: ``"converging"``; else ``"quasi-periodic"``
       (a closed curve of section points, or a cycle of period count > ``max_period``).
+    * ``"transient"`` replaces a chaotic or quasi-periodic hint where the motion has not
+      settled: always for a planar problem (``n == 2``: every contin problem is an autonomous
+      flow without resets, so by Poincaré–Bendixson a bounded planar motion settles on an
+      equilibrium or a cycle, or a set of them — neither chaos nor a torus), and for ``n > 2``
+      where the extent drifts (:func:`_drift`): the extents of four consecutive quarters of the
+      recorded samples change monotonically, by a factor over ``1 + drift_tol`` from the first
+      quarter to the last, at a rate at least half a positive ``λ`` (the exponent is then the
+      drift's, e.g. a slowly growing oscillation, not a sign of chaos).
+    A ``"transient"``, ``"converging"`` or ``"too-short"`` motion carries a ``suggestion``.
+    An interrupted run is classified on the part it recorded, as a shorter ``t_end`` would be.
     """
     if tol is None:
         tol = 1e-4 if traj.settings.get("method") == "rk4" else 1e-6
@@ -701,7 +760,9 @@ def classify(traj: Trajectory, *, tol: float | None = None, max_period: int = 32
     if M < 2:
         return Motion("unidentified", hint="no-returns", data=data)
     if M < min_returns:
-        return Motion("unidentified", hint="too-short", data=data)
+        return Motion("unidentified", hint="too-short", data=data, suggestion=(
+            f"{M} section returns recorded, fewer than the {min_returns} needed to tell the "
+            "motion: raise --t-end"))
     Tr = float(np.mean(np.diff(tP)))
     data["return_time"] = Tr
     lam = None
@@ -718,7 +779,51 @@ def classify(traj: Trajectory, *, tol: float | None = None, max_period: int = 32
             data["converging_n"] = falling[0]
     else:
         hint = "quasi-periodic"
-    return Motion("unidentified", hint=hint, lyapunov=lam, data=data)
+    why = None
+    if hint == "converging":
+        why = "it is still approaching an attractor"
+    elif problem.n == 2:
+        # Poincaré–Bendixson: no chaos, no torus in a planar autonomous flow
+        hint, why = "transient", ("by Poincaré–Bendixson a planar autonomous system settles "
+                                  "on an equilibrium or a cycle, and this one is on neither "
+                                  "yet")
+    else:
+        drift = _drift(traj, lam, drift_tol)
+        if drift is not None:
+            data["drift"] = drift
+            if drift["drifting"]:
+                hint = "transient"
+                why = (f"its extent still {'grows' if drift['rate'] > 0 else 'shrinks'} "
+                       f"steadily, at {drift['rate']:.3g} per time unit")
+    suggestion = (None if why is None else
+                  f"the motion has not settled: raise --t-end or --transient ({why})")
+    return Motion("unidentified", hint=hint, lyapunov=lam, data=data, suggestion=suggestion)
+
+
+def _drift(traj: Trajectory, lam: float | None, drift_tol: float, windows: int = 4):
+    """Whether the recorded motion still drifts: the extents ``e_k`` (2-norm of max − min over
+    the states, state units) of ``windows`` consecutive equal parts of the recorded samples
+    change strictly monotonically, ``|ln(e_last / e_first)| >= ln(1 + drift_tol)``, and their
+    growth rate ``ln(e_last / e_first) / Δt`` (1/time unit, Δt between the parts' mean times) is
+    at least half of a positive Lyapunov estimate ``lam``.  A settled attractor's extent
+    fluctuates (Lorenz, the bogie) or stays (a torus); chaotic Rössler (c = 5.7) shrinks by
+    13 % over four quarters, at a rate 0.02 λ.  Returns ``{"extents", "rate", "drifting"}``,
+    or None with too few samples."""
+    ok = np.all(np.isfinite(traj.x), axis=1)
+    X, t = traj.x[ok], traj.t[ok]
+    if len(X) < 2 * windows:
+        return None
+    parts = np.array_split(np.arange(len(X)), windows)
+    e = np.array([np.linalg.norm(X[i].max(axis=0) - X[i].min(axis=0)) for i in parts])
+    tm = np.array([t[i].mean() for i in parts])
+    if not (np.all(e > 0) and tm[-1] > tm[0]):
+        return None
+    change = math.log(e[-1] / e[0])
+    rate = change / (tm[-1] - tm[0])
+    steady = bool(np.all(np.diff(e) > 0) or np.all(np.diff(e) < 0))
+    drifting = (steady and abs(change) >= math.log1p(drift_tol)
+                and (lam is None or lam <= 0 or abs(rate) >= 0.5 * lam))
+    return {"extents": [float(v) for v in e], "rate": float(rate), "drifting": bool(drifting)}
 
 
 #: ``format_version`` of the trajectory and sweep files this contin writes (and the newest it
@@ -873,7 +978,8 @@ class Sweep:
 
 
 def sweep(problem, param: str, values, t_end: float, *, transient: float = 0.0, x0=None,
-          params=None, kick: float = 1e-6, **simulate_kw) -> Sweep:
+          params=None, kick: float = 1e-6, on_value: Callable | None = None,
+          **simulate_kw) -> Sweep:
     """Simulate at each of ``values`` of ``param`` in turn, carrying the final state over (the
     seed's speed sweeps v_Z up and v_b down: pass the values increasing or decreasing).
 
@@ -884,7 +990,12 @@ def sweep(problem, param: str, values, t_end: float, *, transient: float = 0.0, 
 
     Every setting is checked before the first value runs.  Between values the sweep polls
     :func:`contin.interrupt.stop_requested` (SIGINT/SIGTERM under the CLI): on a request it
-    returns the values done so far with ``interrupted = True``."""
+    returns the values done so far with ``interrupted = True``.  ``on_value(i, value, motion)``
+    (progress displays): called after each value is done, ``i`` 0-based in the sweep's order,
+    ``motion`` its :class:`Motion` (classified as by :func:`classify`, so a planar motion is
+    never chaotic or quasi-periodic).  An ``on_progress`` in ``simulate_kw`` goes to each
+    :func:`simulate`; a value it interrupts is kept (status ``"interrupted"``) and the sweep
+    stops there."""
     from . import interrupt
 
     problem = load_problem(problem)
@@ -910,7 +1021,7 @@ def sweep(problem, param: str, values, t_end: float, *, transient: float = 0.0, 
     vel = {k: [] for k in problem.surface_names}
     side = {k: [] for k in problem.surface_names}
     stopped = False
-    for v in vals:
+    for i, v in enumerate(vals):
         if interrupt.stop_requested():
             stopped = True
             break
@@ -928,6 +1039,11 @@ def sweep(problem, param: str, values, t_end: float, *, transient: float = 0.0, 
                           else np.zeros(0))
             side[k].append(impact_side(problem, k, traj.impacts[k].x, traj._ctx["pvec"])
                            if k in traj.impacts else np.zeros(0))
+        if on_value is not None:
+            on_value(i, float(v), m)
+        if traj.status == "interrupted":
+            stopped = True      # x_end: the state this value started from
+            break
         if not traj.ok:
             state = None  # restart from the problem's x0 after a failed run
             continue

@@ -135,6 +135,92 @@ def test_lorenz_chaotic():
     assert m.lyapunov == pytest.approx(0.9056, rel=0.3)
     d = m.to_dict()
     assert d["n"] is None and d["hint"] == "chaotic"
+    assert "suggestion" not in d and not m.data["drift"]["drifting"]
+
+
+# --- Poincaré–Bendixson and drift: motions that have not settled ---------------------------------
+
+SLOW = dict(params={"beta1": 0.01}, x0=[0.001, 0.0], transient=80.0)   # issue 12's case
+
+
+def test_planar_slow_growth_is_transient():
+    """Bautin, beta1 = 0.01 from r = 0.001: r' ≈ beta1 r, a spiral still growing at rate 0.01
+    (the origin's eigenvalues beta1 ± i).  A planar autonomous motion is never chaotic or
+    quasi-periodic (Poincaré–Bendixson): unidentified, hint "transient", with the suggestion to
+    run longer.  Its Lyapunov estimate is the growth rate of the spiral (0.01), not chaos."""
+    m = classify(simulate("bautin", 150.0, **SLOW))
+    assert m.type == "unidentified" and m.hint == "transient"
+    assert m.lyapunov == pytest.approx(0.01, rel=0.05)
+    d = m.to_dict()
+    assert d["hint"] == "transient" and d["suggestion"] == m.suggestion
+    assert m.suggestion.startswith("the motion has not settled: raise --t-end or --transient (")
+    assert "Poincaré–Bendixson" in m.suggestion
+    json.dumps(d)
+
+
+def test_planar_settled_cycles_stay_periodic():
+    """Run long enough, the same planar problems settle on their cycles: the Hopf normal form at
+    mu = 1 (|x|² = −mu/a = 2, period 2π/(omega + b |x|²) = 2π/2.6) and Bautin at beta1 = 0.01
+    (r² = (1 + √(1 + 4 beta1))/2, period 2π); no suggestion on a settled motion."""
+    tr = simulate("hopf_normal_form", 60.0, params={"mu": 1.0}, x0=[0.1, 0.0], transient=40.0)
+    m = classify(tr)
+    assert m.type == "periodic" and m.n == 1 and m.suggestion is None
+    assert m.period == pytest.approx(2 * math.pi / 2.6, rel=1e-8)
+    assert np.max(np.abs(tr.x[:, 0])) == pytest.approx(math.sqrt(2.0), rel=1e-6)
+    tr = simulate("bautin", 600.0, params={"beta1": 0.01}, x0=[0.001, 0.0], transient=500.0)
+    m = classify(tr)
+    assert m.type == "periodic" and m.n == 1 and "suggestion" not in m.to_dict()
+    assert m.period == pytest.approx(2 * math.pi, rel=1e-8)
+    assert np.max(np.abs(tr.x[:, 0])) == pytest.approx(math.sqrt((1 + math.sqrt(1.04)) / 2),
+                                                       rel=1e-5)
+
+
+def test_sweep_motions_follow_poincare_bendixson():
+    """The sweep classifies each value as classify does: issue 12's value is transient; its
+    on_value hook sees (i, value, motion) for each value in the sweep's order."""
+    seen = []
+    sw = sweep("bautin", "beta1", [0.01, -0.5], 150.0, transient=80.0, x0=[0.001, 0.0],
+               on_value=lambda i, v, m: seen.append((i, v, m)))
+    assert [(i, v) for i, v, _ in seen] == [(0, 0.01), (1, -0.5)]
+    assert [m for _, _, m in seen] == sw.motions
+    assert sw.motions[0].hint == "transient" and sw.motions[0].suggestion
+    assert sw.motions[1].type == "equilibrium"
+    assert sw.summary()[0]["hint"] == "transient"
+
+
+def _bautin_z(x, p):
+    """Bautin (x, y) with a decoupled decaying z' = −z: three states, the same slow spiral."""
+    import jax.numpy as jnp
+
+    r2 = x[0] ** 2 + x[1] ** 2
+    g = p["beta1"] + p["beta2"] * r2 - r2 ** 2
+    return jnp.array([g * x[0] - x[1], x[0] + g * x[1], -x[2]])
+
+
+def test_drift_in_three_dimensions_is_transient():
+    """n = 3 (Poincaré–Bendixson does not apply): the slow Bautin spiral with a decaying third
+    state still says "transient", by the drift test: the extent grows steadily, at the spiral's
+    rate beta1 = 0.01 (the exponent comes from that drift); without the Lyapunov exponent too."""
+    prob = contin.Problem(_bautin_z, x0=[0.0, 0.0, 0.0], params={"beta1": 0.01, "beta2": 1.0},
+                          state=("x", "y", "z"), name="bautin_z")
+    tr = simulate(prob, 150.0, x0=[0.001, 0.0, 0.5], transient=80.0)
+    for m in (classify(tr), classify(tr, lyap=False)):
+        assert m.type == "unidentified" and m.hint == "transient"
+        assert m.data["drift"]["drifting"]
+        assert m.data["drift"]["rate"] == pytest.approx(0.01, rel=0.05)
+        assert "grows steadily" in m.suggestion and "--t-end" in m.suggestion
+
+
+def test_chaotic_rossler_is_not_a_drift():
+    """Rössler a = b = 0.2, c = 5.7: chaotic (largest exponent 0.0714, Sprott 2003, table A.3).
+    Its extent happens to shrink over the four quarters (by 13 %), but below the drift factor
+    and far slower than λ: still chaotic (λ from 150 time units only: within 50 %)."""
+    m = classify(simulate("rossler", 450.0, params={"c": 5.7}, x0=[1.0, -3.0, 0.0],
+                          transient=300.0, section=ROSSLER_SEC))
+    assert m.type == "unidentified" and m.hint == "chaotic" and m.suggestion is None
+    assert not m.data["drift"]["drifting"]
+    assert abs(m.data["drift"]["rate"]) < 0.1 * m.lyapunov
+    assert m.lyapunov == pytest.approx(0.0714, rel=0.5)
 
 
 def test_torus_quasi_periodic_and_resonant():
@@ -144,6 +230,7 @@ def test_torus_quasi_periodic_and_resonant():
     m = classify(simulate("sim_torus", 300.0, **kw))
     assert m.type == "unidentified" and m.hint == "quasi-periodic"
     assert abs(m.lyapunov) < 0.02
+    assert m.suggestion is None and not m.data["drift"]["drifting"]
     m2 = classify(simulate("sim_torus", 300.0, params={"omega2": 1.5}, **kw))
     assert m2.type == "periodic" and m2.n == 2
     assert m2.period == pytest.approx(4 * math.pi, rel=1e-8)
