@@ -8,10 +8,15 @@ from typing import List, Optional
 import numpy as np
 import typer
 
-from .common import (_DT_OPTION, _X0_OPTION, _console, _enable_cache, _err, _guard, _parse_range, _parse_sets, _parse_x0, app, exit_code_for)
+from .common import (QUIET_OPTION, VERBOSE_OPTION, _DT_OPTION, _X0_OPTION, _console,
+                     _enable_cache, _err, _guard, _parse_direction, _parse_range, _parse_sets,
+                     _parse_x0, app, examples, exit_code_for)
 
 
-@app.command("simulate")
+@app.command("simulate", epilog=examples(
+    "contin simulate wang_bogie --set v=100 --x0 y_w1=0.009,dy_w1=0.04 --t-end 12 "
+    "--transient 8 --json      # a 1-1-1 hunting cycle",
+    "contin simulate lorenz --t-end 200 --transient 50 -o lorenz_traj.h5   # chaotic"))
 @_guard
 def simulate_cmd(
     problem: str = typer.Argument(..., help="problem (file, module:attr or built-in name)"),
@@ -26,14 +31,17 @@ def simulate_cmd(
     rtol: float = typer.Option(1e-9, "--rtol"),
     out: Optional[str] = typer.Option(None, "-o", "--output", help="trajectory file (.h5)"),
     as_json: bool = typer.Option(False, "--json", help="print one JSON object on stdout"),
+    quiet: bool = QUIET_OPTION,
+    verbose: bool = VERBOSE_OPTION,
 ):
     """Simulate a trajectory through the switching surfaces; classify the motion after the
     transient (equilibrium, periodic n with impacts per surface and the problem's n-p-q label,
-    or unidentified with a quasi-periodic / chaotic hint).  Exit status 1 when the trajectory
-    diverged (the reason on stderr).  The integration is one long compiled call that cannot
-    stop half-way: Ctrl-C (or SIGTERM) aborts it at once, exit 130 (143), and there is nothing
-    partial to keep — the trajectory file is written only when the run is done."""
-    from ..interrupt import abort_at_once
+    or unidentified with a hint: quasi-periodic, chaotic, or transient — not settled yet, with
+    what to raise).  Exit status 1 when the trajectory diverged (the reason on stderr).
+    With --method rk4 the run goes in compiled chunks: progress is shown, and Ctrl-C (SIGTERM)
+    stops at the next chunk keeping the trajectory so far (-o NAME.partial.h5, status
+    "interrupted", exit 130/143).  A dopri5 run is two compiled calls (transient, record):
+    Ctrl-C stops between them, a second Ctrl-C aborts at once."""
     from ..io import check_output
 
     if out:
@@ -49,11 +57,20 @@ def simulate_cmd(
     params = _parse_sets(set_)
     start = _parse_x0(x0)
     _initial_state(prob.with_params(**params) if params else prob, start)
-    abort_at_once()
-    traj = simulate(prob, t_end, params=params, x0=start, transient=transient, method=method,
-                    dt=dt, rtol=rtol)
+    from ..progress import Progress
+
+    with Progress("simulate", param="t", total=t_end, units={"t": prob.units.get("t", "")},
+                  quiet=quiet or as_json, verbose=verbose) as prog:
+        traj = simulate(prob, t_end, params=params, x0=start, transient=transient,
+                        method=method, dt=dt, rtol=rtol,
+                        on_progress=lambda t, T: prog.update(done=t, value=t))
     motion = classify(traj)
-    if out:
+    if out and traj.status == "interrupted":
+        from ..io import RunOutput
+
+        with RunOutput(out, resuming=True) as output:
+            out = output.finish(lambda p: save_trajectory(traj, p, motion), True)
+    elif out:
         save_trajectory(traj, out, motion)
     code = exit_code_for(traj.status)
     summary = {"kind": "trajectory", "problem": prob.name, "params": traj.params,
@@ -66,12 +83,18 @@ def simulate_cmd(
 
         print(json.dumps(_jsonable(summary)))
     elif traj.status != "diverged":
+        from ..units import unit
+
         m = summary["motion"]
+        tu = unit(prob.units, "t")
         console = _console()
         console.print(f"{prob.name}: {m['type']}"
-                      + (f", n = {m['n']}, period {m['period']:.6g}" if m.get("n") else "")
+                      + (f", n = {m['n']}, period {m['period']:.6g}{' ' + tu if tu else ''}"
+                         if m.get("n") else "")
                       + (f" ({m['hint']})" if m.get("hint") else "")
-                      + (f"; label {m['label']}" if m.get("label") else ""))
+                      + (f"; label {m['label']}" if m.get("label") else ""), soft_wrap=True)
+        if m.get("suggestion"):
+            console.print(m["suggestion"], soft_wrap=True)
         if m.get("impacts"):
             console.print("impacts per n periods: " + ", ".join(f"{k} {v}" for k, v in
                                                                 m["impacts"].items()))
@@ -83,15 +106,22 @@ def simulate_cmd(
         raise typer.Exit(code)
 
 
-@app.command("sweep")
+@app.command("sweep", epilog=examples(
+    "contin sweep bautin --over beta1=-0.4:0.1:11 --t-end 150 --transient 80 --both "
+    "--x0 0.001,0     # hysteresis: coexisting motions",
+    "contin sweep wang_bogie --over v=70:170:21 --direction down --t-end 8 --transient 5 "
+    "--method rk4 --dt 5e-4 --x0 y_w1=0.009,dy_w1=0.04 -o vsweep.h5"))
 @_guard
 def sweep_cmd(
     problem: str = typer.Argument(..., help="problem (file, module:attr or built-in name)"),
-    over: str = typer.Option(..., "--over", help="NAME=LO:HI:COUNT, e.g. v=70:170:101"),
+    over: str = typer.Option(..., "--over", help="NAME=LO:HI:N (N values, LO < HI), e.g. "
+                             "v=70:170:101"),
     t_end: float = typer.Option(..., "--t-end", help="time simulated at each value"),
     transient: float = typer.Option(0.0, "--transient", help="unrecorded part of each run"),
-    both: bool = typer.Option(False, "--both", help="sweep up and then down, and flag the "
+    both: bool = typer.Option(False, "--both", help="sweep there and back, and flag the "
                               "values where the two disagree (coexisting motions)"),
+    direction: str = typer.Option("up", "--direction", help="up (LO to HI) or down (HI to LO): "
+                                  "the sense of the (first) sweep"),
     set_: Optional[List[str]] = typer.Option(None, "--set", help="NAME=VALUE parameter override"),
     x0: Optional[str] = _X0_OPTION,
     kick: float = typer.Option(1e-6, "--kick", help="relative perturbation of the state carried "
@@ -101,6 +131,8 @@ def sweep_cmd(
     dt: Optional[float] = _DT_OPTION,
     out: Optional[str] = typer.Option(None, "-o", "--output", help="sweep file (.h5)"),
     as_json: bool = typer.Option(False, "--json", help="print one JSON object on stdout"),
+    quiet: bool = QUIET_OPTION,
+    verbose: bool = VERBOSE_OPTION,
 ):
     """A bifurcation diagram by simulation: each value started from the previous final state
     (the seed's speed sweeps), the motion classified at each value.  Ctrl-C (SIGTERM) stops
@@ -125,15 +157,27 @@ def sweep_cmd(
         prob.check_param(name)
         params = _parse_sets(set_)
         start = _parse_x0(x0)
+        sense = _parse_direction(direction)
         opts = dict(method=method, dt=dt)
-        up = sweep(prob, name, values, t_end, transient=transient, x0=start, params=params,
-                   kick=kick, **opts)
-        runs = {"up": up}
-        if both and not up.interrupted:
-            runs["down"] = sweep(prob, name, values[::-1], t_end, transient=transient,
-                                 x0=up.x_end, params=params, kick=kick, **opts)
+        first, second = ("up", "down") if sense > 0 else ("down", "up")
+        seq = values if sense > 0 else values[::-1]
+        from ..progress import Progress
+        from ..units import unit
+
+        n_all = len(values) * (2 if both else 1)
+        with Progress("sweep", param=name, total=n_all, units=prob.units,
+                      quiet=quiet or as_json, verbose=verbose) as prog:
+            def on_value(k, offset):
+                return lambda i, v, m: prog.update(done=offset + i + 1, value=float(v),
+                                                   detail=m.type + (f" n={m.n}" if m.n else ""))
+            runs = {first: sweep(prob, name, seq, t_end, transient=transient, x0=start,
+                                 params=params, kick=kick, on_value=on_value(first, 0), **opts)}
+            if both and not runs[first].interrupted:
+                runs[second] = sweep(prob, name, seq[::-1], t_end, transient=transient,
+                                     x0=runs[first].x_end, params=params, kick=kick,
+                                     on_value=on_value(second, len(values)), **opts)
         stopped = any(r.interrupted for r in runs.values())
-        flags = coexistence(up, runs["down"]) if both and not stopped else None
+        flags = (coexistence(runs["up"], runs["down"]) if both and not stopped else None)
         written = None
         if out and (not stopped or any(len(r.values) for r in runs.values())):
             written = output.finish(lambda p: save_sweeps(p, prob, runs, flags), stopped)
@@ -144,7 +188,6 @@ def sweep_cmd(
         summary["coexistence"] = [float(v) for v, f in zip(values, flags) if f]
     if stopped:
         n_done = sum(len(r.values) for r in runs.values())
-        n_all = len(values) * (2 if both else 1)
         message = (f"interrupted after {n_done}/{n_all} values: "
                    + (f"the values done are in {written} (status 'interrupted'); "
                       if written else "no value was finished, nothing was written; ")
@@ -156,12 +199,18 @@ def sweep_cmd(
         print(json.dumps(_jsonable(summary)))
     else:
         console = _console()
+        pu = unit(prob.units, name)
         for k, r in runs.items():
             for v, m in zip(r.values, r.motions):
                 lab = f" {m.label}" if m.label else ""
-                console.print(f"{k:4s} {name}={v:.6g}: {m.type}"
+                console.print(f"{k:4s} {name}={v:.6g}{' ' + pu if pu else ''}: {m.type}"
                               + (f" n={m.n}" if m.n else "") + (f" ({m.hint})" if m.hint else "")
                               + lab)
+        notes = {m.suggestion for r in runs.values() for m in r.motions
+                 if getattr(m, "suggestion", None)}
+        if notes:
+            console.print("some values did not settle: raise --t-end or --transient",
+                          soft_wrap=True)
         if flags is not None:
             console.print(f"coexisting motions at {name} = "
                           + (", ".join(f"{v:.6g}" for v, f in zip(values, flags) if f) or "—"))
@@ -170,7 +219,11 @@ def sweep_cmd(
         raise typer.Exit(exit_code_for("interrupted"))
 
 
-@app.command("scan")
+@app.command("scan", epilog=examples(
+    "contin scan wang_bogie --x v=70:170:21 --y mu=0.1:0.2:5 --t-end 8 --transient 5 "
+    "--dt 5e-4 --x0 y_w1=0.009,dy_w1=0.04 --direction down -o vmu.h5",
+    "contin scan hopf_deadband --x mu=0:0.6:31 --y eta=0.2:1:9 --mode cells --t-end 60 "
+    "--transient 40 --x0 0.5,0 -o dead.h5 --json"))
 @_guard
 def scan_cmd(
     problem: str = typer.Argument(..., help="problem (file, module:attr or built-in name)"),
@@ -180,7 +233,8 @@ def scan_cmd(
     transient: float = typer.Option(0.0, "--transient", help="unrecorded part of each cell"),
     mode: str = typer.Option("rows", "--mode", help="rows: each row a sweep in x with the "
                              "state carried over (the seed's way); cells: every cell from x0"),
-    direction: str = typer.Option("up", "--direction", help="rows mode: sweep x up or down"),
+    direction: str = typer.Option("up", "--direction", help="up or down: rows mode sweeps x "
+                                  "from LO to HI (up) or from HI to LO (down)"),
     set_: Optional[List[str]] = typer.Option(None, "--set", help="NAME=VALUE parameter override"),
     x0: Optional[str] = _X0_OPTION,
     method: str = typer.Option("rk4", "--method", help="rk4 (fixed step --dt, batched) or "
@@ -204,7 +258,8 @@ def scan_cmd(
                                   "quasi-periodic cells by the largest Lyapunov exponent (about "
                                   "a third of a bogie scan's time; without it the hint comes "
                                   "from the section residuals only)"),
-    quiet: bool = typer.Option(False, "--quiet", help="no progress lines on stderr"),
+    quiet: bool = QUIET_OPTION,
+    verbose: bool = VERBOSE_OPTION,
     as_json: bool = typer.Option(False, "--json", help="print one JSON object on stdout"),
     trust: bool = typer.Option(False, "--trust-changed-problem", help="resume a scan although "
                                "the problem's source changed since it was started"),
@@ -236,7 +291,8 @@ def scan_cmd(
             opts = {"method": method, "rtol": rtol}
         t0 = time.perf_counter()
         res = scan(prob, xs, ys, t_end=t_end, transient=transient, mode=mode,
-                   direction=direction, x0=_parse_x0(x0), params=_parse_sets(set_), path=out,
+                   direction="up" if _parse_direction(direction) > 0 else "down",
+                   x0=_parse_x0(x0), params=_parse_sets(set_), path=out,
                    chunk=chunk, scheduler=scheduler, progress=not quiet, kick=kick,
                    timeout=timeout, n_workers=workers, trust_changed_problem=trust,
                    classify_kw=None if lyapunov else {"lyap": False}, **opts)
