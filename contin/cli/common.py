@@ -280,9 +280,11 @@ def _summary(branch, file, columns=None, quiet=False):
     for r in rows:
         t.add_row(*[fmt_cell(v) for v in r])
     console.print(t)
+    console.print(f"status {branch.status}: {branch.message}", soft_wrap=True)
     if not quiet:
         for line in notes(branch):
-            console.print(line)
+            if branch.message not in line:
+                console.print(line, soft_wrap=True)
         if file:
             console.print(f"branch written to {file}")
 
