@@ -164,12 +164,11 @@ def _length_state(problem, name: str | None) -> str:
 
 def analyze(problem, param: str = "v", stop: float = 400.0, *, params: dict | None = None,
             cycles: bool = True, prefix: str | None = None, state: str | None = None,
-            figure: bool = True, progress=None) -> Analysis:
+            figure: "bool | str" = True, progress=None) -> Analysis:
     """The hunting analysis of ``problem`` in ``param`` from its default up to ``stop``.
 
-    Writes ``PREFIX_eq.h5``, ``PREFIX_po_H1.h5``, ... (``prefix``: default the problem's name;
-    ``None`` files are written only when ``prefix`` is given or ``figure``) and the figure
-    ``PREFIX_eq.png``. ``state``: the state whose cycle amplitude is quoted (default: the first
+    Writes ``PREFIX_eq.h5``, ``PREFIX_po_H1.h5``, ... (``prefix``: default the problem's name)
+    and the figure (``figure``: a path, True for ``PREFIX_eq.png``, False for none). ``state``: the state whose cycle amplitude is quoted (default: the first
     with a length unit). ``progress(what, start, stop)``: a factory of progress reporters with
     ``on_point`` (contin.progress.Progress) — the CLI passes one."""
     from .cycles import cycles as run_cycles
@@ -184,7 +183,12 @@ def analyze(problem, param: str = "v", stop: float = 400.0, *, params: dict | No
     amp_state = _length_state(prob, state)
     prefix = prefix or prob.name
     check_prefix(prefix)
-    file, fig = f"{prefix}_eq.h5", (f"{prefix}_eq.png" if figure else None)
+    file = f"{prefix}_eq.h5"
+    fig = figure if isinstance(figure, str) else (f"{prefix}_eq.png" if figure else None)
+    if fig:
+        from .io import FIGURE_EXTENSIONS, check_output
+
+        check_output(fig, FIGURE_EXTENSIONS, option="--figure", what="figure")
     v0 = prob.params[param]
     report = progress or (lambda *a: _Silent())
     with report("analyze: equilibria", v0, stop) as prog:
@@ -266,7 +270,8 @@ class _Silent:
 
 
 def hopf_type(problem, over: tuple, param: str = "v", stop: float = 400.0, *,
-              params: dict | None = None, prefix: str | None = None) -> dict:
+              params: dict | None = None, prefix: str | None = None,
+              figure: str | None = None) -> dict:
     """Sub- vs supercritical hunting across a second parameter ``over = (name, lo, hi)``.
 
     Returns ``{"problem", "param", "over", "range", "gh", "hopf_limit", "table", "files",
@@ -292,6 +297,10 @@ def hopf_type(problem, over: tuple, param: str = "v", stop: float = 400.0, *,
     prob.check_value(param, stop, "--stop")
     prefix = prefix or f"{prob.name}_{name}"
     check_prefix(prefix)
+    fig = figure or f"{prefix}.png"
+    from .io import FIGURE_EXTENSIONS, check_output
+
+    check_output(fig, FIGURE_EXTENSIONS, option="--figure", what="figure")
     eq = equilibria(prob, param, stop)
     hs = eq.special("H")
     if not hs:
@@ -314,7 +323,6 @@ def hopf_type(problem, over: tuple, param: str = "v", stop: float = 400.0, *,
         f = f"{prefix}_{c.kind}_{i + 1}.h5"
         c.save(f)
         files.append(f)
-    fig = f"{prefix}.png"
     plot_curves(curves + lpcs, fig, title=f"{prob.name}: Hopf type across {name}")
     rows = []
     for c in sorted(curves, key=lambda c: c.param_values[0, 1]):

@@ -172,17 +172,17 @@ def po_cmd(
 
 
 def _curve_cmd(kind, start_from, param, stop, log, out, as_json, ds, ds_max, max_steps, quiet,
-               resume, problem, trust, columns=None, verbose=False):
+               resume, problem, trust, columns=None, verbose=False, ds_min=None):
     from .. import codim2
     from ..errors import InputError
 
-    settings = _settings(ds, ds_max, None, max_steps, None)
+    settings = _settings(ds, ds_max, ds_min, max_steps, None)
     fn = {"hopf": codim2.hopf_curve, "fold": codim2.fold_curve, "lpc": codim2.lpc_curve}[kind]
     if resume:
         if not out:
             raise InputError("--resume needs -o FILE naming the curve file to continue")
-        given = {k: v for k, v in dict(ds=ds, ds_max=ds_max, max_steps=max_steps).items()
-                 if v is not None}
+        given = {k: v for k, v in dict(ds=ds, ds_max=ds_max, ds_min=ds_min,
+                                       max_steps=max_steps).items() if v is not None}
         with _progress(f"{kind}-curve", quiet or as_json, param, None, stop, None, verbose,
                        max_steps) as prog:
             branch = fn(None, param, stop, given or None, output=out, resume=out,
@@ -207,6 +207,7 @@ def _curve_options(kind: str, what: str):
         as_json: bool = typer.Option(False, "--json", help="print one JSON object on stdout"),
         ds: Optional[float] = typer.Option(None, "--ds", help="initial arclength step"),
         ds_max: Optional[float] = typer.Option(None, "--ds-max", help="largest arclength step"),
+        ds_min: Optional[float] = typer.Option(None, "--ds-min", help="smallest arclength step"),
         max_steps: Optional[int] = typer.Option(None, "--max-steps", min=1, help="most steps"),
         columns: Optional[str] = COLUMNS_OPTION,
         quiet: bool = QUIET_OPTION,
@@ -219,7 +220,7 @@ def _curve_options(kind: str, what: str):
         _check_out(out)
         _enable_cache()
         _curve_cmd(kind, start_from, param, stop, log, out, as_json, ds, ds_max, max_steps, quiet,
-                   resume, problem, trust, columns, verbose)
+                   resume, problem, trust, columns, verbose, ds_min)
 
     return command
 

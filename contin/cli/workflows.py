@@ -47,6 +47,8 @@ def hopf_type_cmd(
     set_: Optional[List[str]] = typer.Option(None, "--set", help="NAME=VALUE parameter override"),
     prefix: Optional[str] = typer.Option(None, "-o", "--output", help="prefix of the files "
                                          "written (default: PROBLEM_NAME)"),
+    figure: Optional[str] = typer.Option(None, "--figure", help="the figure (.png, .pdf, "
+                                         ".svg; default PREFIX.png)"),
     as_json: bool = typer.Option(False, "--json", help="print one JSON object on stdout"),
     quiet: bool = QUIET_OPTION,
     verbose: bool = VERBOSE_OPTION,
@@ -63,7 +65,7 @@ def hopf_type_cmd(
     from ..workflows import hopf_type
 
     result = hopf_type(problem, _parse_over(over), param, stop, params=_parse_sets(set_),
-                       prefix=prefix)
+                       prefix=prefix, figure=figure)
     if as_json:
         from ..branch import _jsonable
 
@@ -103,6 +105,8 @@ def analyze_cmd(
     set_: Optional[List[str]] = typer.Option(None, "--set", help="NAME=VALUE parameter override"),
     prefix: Optional[str] = typer.Option(None, "-o", "--output", help="prefix of the files "
                                          "written (default: the problem's name)"),
+    figure: Optional[str] = typer.Option(None, "--figure", help="the figure (.png, .pdf, "
+                                         ".svg; default PREFIX_eq.png)"),
     no_cycles: bool = typer.Option(False, "--no-cycles", help="skip the periodic branches"),
     state: Optional[str] = typer.Option(None, "--state", help="state whose cycle amplitude is "
                                         "quoted (default: the first with a length unit)"),
@@ -130,7 +134,7 @@ def analyze_cmd(
                         quiet=quiet or as_json, verbose=verbose)
 
     res = analyze(prob, param, stop, params=_parse_sets(set_), cycles=not no_cycles,
-                  prefix=prefix, state=state, progress=progress)
+                  prefix=prefix, state=state, progress=progress, figure=figure or True)
     if as_json:
         print(json.dumps(res.to_dict()))
     else:
