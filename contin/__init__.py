@@ -23,8 +23,11 @@ from .cycles import Shooting, cycles
 from .equilibria import equilibria
 from .errors import ContinError, InputError, NumericalError
 from .problem import Problem, builtin_problems, load_problem
+from .workflows import analyze, hopf_type
 
 __all__ = [
     "Branch", "ContinError", "InputError", "NumericalError", "Problem", "Settings",
-    "Shooting", "SpecialPoint", "builtin_problems", "cycles", "equilibria", "fold_curve", "hopf_curve", "lpc_curve", "load", "load_problem", "require_x64",
+    "Shooting", "SpecialPoint", "analyze", "builtin_problems", "cycles", "equilibria",
+    "fold_curve", "hopf_curve", "hopf_type", "lpc_curve", "load", "load_problem",
+    "require_x64",
 ]
