@@ -88,10 +88,56 @@ def _edges(v):
     return np.concatenate([[2 * v[0] - mid[0]], mid, [2 * v[-1] - mid[-1]]])
 
 
-def plot_scan(res, path: str | None = None, maps: str = "both", title: str | None = None):
+def file_units(identity, declared=None, branches=()) -> dict:
+    """The units to label a scan's or sweep's axes with: those the file declares, else those of
+    the overlaid branches, else a built-in problem's own (nothing else is ever loaded)."""
+    if declared:
+        return dict(declared)
+    from .plot import units_of
+
+    got = units_of(branches)
+    if got:
+        return got
+    if isinstance(identity, str):
+        import json
+
+        try:
+            identity = json.loads(identity)
+        except ValueError:
+            identity = None
+    if isinstance(identity, dict) and identity.get("kind") == "builtin":
+        from .problem import load_builtin
+
+        try:
+            return dict(getattr(load_builtin(str(identity.get("name"))), "units", {}) or {})
+        except Exception:  # a label is never a reason to fail
+            return {}
+    return {}
+
+
+def _map_axes(res, x, y) -> bool:
+    """Whether the maps are drawn transposed: ``--x``/``--y`` must name the scan's two
+    parameters (either way round)."""
+    axes = (res.x_param, res.y_param)
+    for opt, name in (("--x", x), ("--y", y)):
+        if name is not None and name not in axes:
+            raise InputError(f"{opt} {name!r}: the scan's axes are {res.x_param} and "
+                             f"{res.y_param}")
+    swap = (x == res.y_param) or (y == res.x_param)
+    if x is not None and y is not None and x == y:
+        raise InputError(f"--x and --y must be two different parameters, got {x} twice")
+    return swap
+
+
+def plot_scan(res, path: str | None = None, maps: str = "both", title: str | None = None, *,
+              branches=(), x: str | None = None, y: str | None = None):
     """Pattern map(s) (one colour per class, legend with the class names) and contour maps of
     the largest impact velocity per impact surface (NaN cells — failed, pending — left blank).
-    ``maps``: ``"patterns"``, ``"impacts"`` or ``"both"``.  Returns the figure."""
+    ``maps``: ``"patterns"``, ``"impacts"`` or ``"both"``.  ``branches``: drawn on every map —
+    two-parameter curves in the scan's two parameters as lines, the special points of
+    one-parameter branches as labelled markers at their parameter values.  ``x``/``y``: the
+    scan's parameters, to choose which goes across (default the scan's own).  Returns the
+    figure."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -99,19 +145,44 @@ def plot_scan(res, path: str | None = None, maps: str = "both", title: str | Non
     from matplotlib.colors import ListedColormap
     from matplotlib.patches import Patch
 
+    from .plot import overlay
+
     if maps not in ("patterns", "impacts", "both"):
         raise InputError(f"maps must be 'patterns', 'impacts' or 'both', got {maps!r}")
     _check_figure(path)
+    swap = _map_axes(res, x, y)
+    px, py = (res.y_param, res.x_param) if swap else (res.x_param, res.y_param)
+    vx, vy = (res.y_values, res.x_values) if swap else (res.x_values, res.y_values)
+    name = res.definition.get("problem")
+    for b in branches:
+        if name and b.problem_name != name:
+            raise InputError(f"{b.file or 'a branch'} is a branch of {b.problem_name!r}; the "
+                             f"scan is of {name!r}")
+    units = file_units(res.problem_identity, getattr(res, "units", None)
+                       or res.definition.get("units"), branches)
+    if branches:  # every curve in the scan's plane: checked before anything is drawn
+        from .plot import plane_axes
+
+        if any(b.kind.endswith("_curve") for b in branches):
+            plane_axes([b for b in branches if b.kind.endswith("_curve")], px, py)
+
+    def grid_of(a):
+        return a.T if swap else a
+
     pats = res.patterns() if maps != "impacts" else {}
     surfs = [s for s in res.impact_surfaces if s in res.surfaces] if maps != "patterns" else []
     n_cols = max(len(pats), len(surfs), 1)
     n_rows = (1 if pats else 0) + (1 if surfs else 0)
     if n_rows == 0:
         raise InputError("the scan has no pattern and no impact surface to draw")
-    fig, axes = plt.subplots(n_rows, n_cols, figsize=(6.2 * n_cols, 4.6 * n_rows),
+    fig, axes = plt.subplots(n_rows, n_cols, figsize=((7.4 if branches else 6.2) * n_cols,
+                                                      4.6 * n_rows),
                              squeeze=False, constrained_layout=True)
-    xe, ye = _edges(res.x_values), _edges(res.y_values)
+    xe, ye = _edges(vx), _edges(vy)
+    xl, yl = _label(px, units), _label(py, units)
     row = 0
+    legend_kw = dict(fontsize=7, frameon=False, title="continuation", title_fontsize=7)
+    first_map = True
     if pats:
         allc = [c for v in pats.values() for c in v.ravel()]
         colors = class_colors(allc)
@@ -120,30 +191,36 @@ def plot_scan(res, path: str | None = None, maps: str = "both", title: str | Non
         for j, (key, grid) in enumerate(pats.items()):
             ax = axes[row, j]
             idx = np.vectorize(names.index)(grid).astype(float)
-            ax.pcolormesh(xe, ye, idx, cmap=cmap, vmin=-0.5, vmax=len(names) - 0.5,
+            ax.pcolormesh(xe, ye, grid_of(idx), cmap=cmap, vmin=-0.5, vmax=len(names) - 0.5,
                           shading="flat")
             ax.set_title(f"{key.replace('_', ' ')}: motion patterns")
-            ax.set_xlabel(res.x_param)
-            ax.set_ylabel(res.y_param)
+            ax.set_xlabel(xl)
+            ax.set_ylabel(yl)
             present = [c for c in names if np.any(grid == c)]
-            ax.legend(handles=[Patch(facecolor=colors[c], edgecolor="0.3", label=c)
-                               for c in present], fontsize=7, loc="upper left",
-                      bbox_to_anchor=(1.0, 1.0), frameon=False)
+            ax.add_artist(ax.legend(handles=[Patch(facecolor=colors[c], edgecolor="0.3",
+                                                   label=c) for c in present],
+                                    fontsize=7, loc="upper left", bbox_to_anchor=(1.0, 1.0),
+                                    frameon=False, title="motion", title_fontsize=7))
+            if branches:  # the legend beside the first map, under the classes
+                _overlay_map(ax, overlay, branches, px, py, (xe[0], xe[-1]), (ye[0], ye[-1]),
+                             dict(legend_kw, loc="lower left", bbox_to_anchor=(1.0, 0.0))
+                             if first_map else None)
+                first_map = False
         for j in range(len(pats), n_cols):
             axes[row, j].set_visible(False)
         row += 1
     if surfs:
         for j, s in enumerate(surfs):
             ax = axes[row, j]
-            V = res.max_impact_velocity[..., res.surfaces.index(s)]
+            V = grid_of(res.max_impact_velocity[..., res.surfaces.index(s)])
             Vm = np.ma.masked_invalid(V)
             if np.ma.count(Vm) and np.nanmax(V) > 0:
-                levels = np.linspace(0.0, float(np.nanmax(V)), 12)
-                if res.x_values.size > 1 and res.y_values.size > 1:
-                    cs = ax.contourf(res.x_values, res.y_values, Vm, levels=levels,
-                                     cmap="viridis")
-                    ax.contour(res.x_values, res.y_values, Vm, levels=levels[1::2],
-                               colors="k", linewidths=0.4)
+                from matplotlib.ticker import MaxNLocator
+
+                levels = MaxNLocator(11).tick_values(0.0, float(np.nanmax(V)))
+                if vx.size > 1 and vy.size > 1:
+                    cs = ax.contourf(vx, vy, Vm, levels=levels, cmap="viridis")
+                    ax.contour(vx, vy, Vm, levels=levels[1::2], colors="k", linewidths=0.4)
                 else:
                     cs = ax.pcolormesh(xe, ye, Vm, cmap="viridis", shading="flat")
                 fig.colorbar(cs, ax=ax, label=f"max impact velocity on {s}")
@@ -151,18 +228,40 @@ def plot_scan(res, path: str | None = None, maps: str = "both", title: str | Non
                 ax.text(0.5, 0.5, f"no impacts on {s}", ha="center", va="center",
                         transform=ax.transAxes)
             ax.set_title(f"{s}: largest impact velocity")
-            ax.set_xlabel(res.x_param)
-            ax.set_ylabel(res.y_param)
+            ax.set_xlabel(xl)
+            ax.set_ylabel(yl)
+            if branches:  # the contours span the cell centres
+                lims = ((vx[0], vx[-1]), (vy[0], vy[-1])) if vx.size > 1 and vy.size > 1 else (
+                    (xe[0], xe[-1]), (ye[0], ye[-1]))
+                _overlay_map(ax, overlay, branches, px, py, *lims,
+                             dict(legend_kw, loc="upper center", bbox_to_anchor=(0.5, -0.14),
+                                  ncol=3) if first_map else None)
+                first_map = False
         for j in range(len(surfs), n_cols):
             axes[row, j].set_visible(False)
-    fig.suptitle(title or f"{res.definition['problem']}: scan over ({res.x_param}, "
-                 f"{res.y_param}), {res.definition['mode']} mode"
+    fig.suptitle(title or f"{res.definition['problem']}: scan over ({px}, {py}), "
+                 f"{res.definition['mode']} mode"
                  + (f" ({res.definition['direction']})" if res.definition["mode"] == "rows"
-                    else ""))
+                    else "")
+                 + (", continuation overlaid" if branches else ""))
     if path:
         save_figure(fig, path)
         plt.close(fig)
     return fig
+
+
+def _label(name, units) -> str:
+    from .units import label
+
+    return label(name, units)
+
+
+def _overlay_map(ax, overlay, branches, px, py, xlim, ylim, legend_kw) -> None:
+    """The branches drawn on a map (with their legend where ``legend_kw``), the map's extent
+    kept: a curve may run beyond it."""
+    overlay(ax, branches, px, py, legend=legend_kw is not None, **(legend_kw or {}))
+    ax.set_xlim(*xlim)
+    ax.set_ylim(*ylim)
 
 
 def _check_figure(path) -> None:
@@ -196,27 +295,36 @@ def _branch_curve(branch, i: int):
 
 
 def plot_sweep(data: dict, branches=(), path: str | None = None, state: str | None = None,
-               title: str | None = None):
+               title: str | None = None, *, x: str | None = None,
+               measure: str | None = None):
     """A sweep diagram from :func:`contin.simulate.load_sweeps`: (a) the amplitude ``max |x|``
     of ``state`` per value, with the continuation ``branches`` (equilibria and cycles of the
     same problem and parameter) overlaid, stable solid and unstable dashed; (b) the Poincaré
     section points of ``state``; then one panel per impact surface with the impact velocities
-    (blue: positive side, red: negative side).  Sweeps up in black, down in magenta."""
+    (blue: positive side, red: negative side).  Sweeps up in black, down in magenta.  ``x``
+    (checked): the swept parameter; ``measure``: ``amplitude`` only (what a sweep records)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from .plot import _draw
+    from .plot import _draw, branch_name
 
     _check_figure(path)
     names = data["state_names"]
+    if x is not None and x != data["param"]:
+        raise InputError(f"--x {x!r}: a sweep diagram's horizontal axis is the swept parameter "
+                         f"{data['param']}")
+    if measure not in (None, "amplitude"):
+        raise InputError(f"--measure {measure}: a sweep diagram draws the amplitude max |x| the "
+                         "sweep recorded (--measure amplitude)")
     if state is None:
         amp = np.concatenate([r["amplitude"] for r in data["runs"].values()])
         state = names[int(np.nanargmax(np.nanmax(amp, axis=0)))] if amp.size else names[0]
     if state not in names:
         raise InputError(f"--state {state!r}: the sweep's states are {', '.join(names)}")
     i = names.index(state)
+    units = file_units(data.get("problem_identity"), data.get("units"), branches)
     for b in branches:
         if b.problem_name != data["problem"] or b.param != data["param"]:
             raise InputError(f"branch of {b.problem_name!r} in {b.param!r} cannot be overlaid on "
@@ -243,13 +351,18 @@ def plot_sweep(data: dict, branches=(), path: str | None = None, state: str | No
     for b in branches:
         col = "tab:green" if b.kind == "equilibria" else "tab:purple"
         _draw(axes[0], np.asarray(b.values), _branch_curve(b, i), np.asarray(b.stable), col,
-              label=f"continuation: {b.kind}")
-    axes[0].set_ylabel(f"max |{state}|")
+              label=f"continuation, {branch_name(b)}")
+    su = units.get(state)
+    axes[0].set_ylabel(f"amplitude max |{state}|" + (f" ({su})" if su else ""))
     axes[0].legend(fontsize=7, loc="best")
-    axes[1].set_ylabel(f"{state} on the section")
+    axes[1].set_ylabel(f"{_label(state, units)}\non the section")
     for ax, s in zip(axes[2:], surfs):
         ax.set_ylabel(f"impact velocity\n{s}")
-    axes[-1].set_xlabel(param)
+    vals = np.concatenate([np.asarray(r["values"], float) for r in data["runs"].values()])
+    if branches and vals.size and np.ptp(vals) > 0:  # the sweep's range: branches run beyond
+        pad = 0.03 * np.ptp(vals)
+        axes[-1].set_xlim(vals.min() - pad, vals.max() + pad)
+    axes[-1].set_xlabel(_label(param, units))
     fig.suptitle(title or f"{data['problem']}: sweep in {param}"
                  + (" (stable continuation solid, unstable dashed)" if branches else ""))
     if path:

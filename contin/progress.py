@@ -3,7 +3,9 @@
 On a terminal the user sees a live bar; in a log file, CI or under ``nohup`` a bar is noise, so
 when stderr is not a terminal one plain line is written every ``every`` seconds (10 s by default,
 ``CONTIN_PROGRESS_EVERY`` overrides it) with the step, the parameter value and an ETA — a run of
-minutes never goes silent.  ``verbose`` adds a line per step.  ``quiet`` shows nothing.
+minutes never goes silent.  ``verbose`` adds a line per step.  ``quiet`` shows nothing.  A step that takes longer than
+``every`` (the first one compiles the model: minutes for a large one) is not silent either: a
+watchdog thread repeats the last status with "still working" every ``every`` seconds.
 
 The ETA assumes the rest goes at the average rate so far, measured by the fraction done: for a
 continuation the distance of the parameter from its start over the distance to ``stop`` (or the
@@ -16,6 +18,7 @@ from __future__ import annotations
 
 import os
 import sys
+import threading
 import time
 
 from .units import unit
@@ -60,6 +63,10 @@ class Progress:
         self._best = 0.0
         # work done before this run (a resumed scan): the ETA counts only this run's rate
         self._f0 = min(1.0, initial / total) if total else 0.0
+        self._status = "starting (the first step compiles the model)"
+        self._lock = threading.Lock()
+        self._done = threading.Event()
+        self._watch = None
 
     # -- context --------------------------------------------------------------------------
     def __enter__(self):
@@ -75,9 +82,27 @@ class Progress:
                             transient=True)
             self._bar.__enter__()
             self._task = self._bar.add_task(self._title(), total=1.0, status="")
+        elif not self.quiet and self.every > 0:
+            self._done.clear()
+            self._watch = threading.Thread(target=self._watchdog, daemon=True)
+            self._watch.start()
         return self
 
+    def _watchdog(self) -> None:
+        """Plain mode: when no line was written for ``every`` seconds, say the run is alive."""
+        while not self._done.wait(self.every):
+            with self._lock:
+                now = time.perf_counter()
+                if now - self._last >= self.every:
+                    self._last = now
+                    print(f"contin {self.what}: {self._status}; still working after "
+                          f"{_duration(now - self._t0)}", file=self.stream, flush=True)
+
     def __exit__(self, *exc):
+        self._done.set()
+        if self._watch is not None:
+            self._watch.join(timeout=1.0)
+            self._watch = None
         if self._bar is not None:
             self._bar.__exit__(*exc)
             self._bar = None
@@ -126,14 +151,16 @@ class Progress:
         if self._bar is not None:
             self._bar.update(self._task, completed=frac, status=status)
             return
-        if not (self.verbose or note or now - self._last >= self.every):
-            return
-        self._last = now
-        elapsed = now - self._t0
-        rate = (frac - self._f0) / elapsed if elapsed > 0 else 0.0
-        eta = f", ETA ~{_duration((1 - frac) / rate)}" if rate > 0 and frac < 1 else ""
-        print(f"contin {self.what}: {status}; {100 * frac:.0f}% after {_duration(elapsed)}"
-              + eta, file=self.stream, flush=True)
+        with self._lock:
+            self._status = f"{status} ({100 * frac:.0f}%)"
+            if not (self.verbose or note or now - self._last >= self.every):
+                return
+            self._last = now
+            elapsed = now - self._t0
+            rate = (frac - self._f0) / elapsed if elapsed > 0 else 0.0
+            eta = f", ETA ~{_duration((1 - frac) / rate)}" if rate > 0 and frac < 1 else ""
+            print(f"contin {self.what}: {status}; {100 * frac:.0f}% after "
+                  f"{_duration(elapsed)}" + eta, file=self.stream, flush=True)
 
     def on_point(self, i: int, pt) -> None:
         """The continuation engine's ``on_point(i, point)`` hook: the parameter is ``u[-1]``

@@ -124,6 +124,8 @@ class ScanResult:
     interrupted: bool = False
     #: JSON of the problem's identity (``Problem.identity``), recorded in the file
     problem_identity: str | None = None
+    #: ``{name: unit}`` of the problem's parameters and states (contin.units)
+    units: dict = dataclasses.field(default_factory=dict)
 
     @property
     def shape(self):
@@ -226,7 +228,7 @@ def scan_summary(res: ScanResult) -> dict:
             "mode": d["mode"], "direction": d["direction"], "cells": int(res.done.size),
             "done": int(res.done.sum()), "failed": int(res.failed.sum()), "types": dict(types),
             "patterns": pats, "hints": dict(hints), "max_impact_velocity": vmax,
-            "first_failure": first}
+            "first_failure": first, "units": dict(res.units)}
 
 
 def _f(v):
@@ -488,6 +490,7 @@ def save_scan(res: ScanResult, path: str) -> str:
         h.attrs["definition"] = json.dumps(res.definition, sort_keys=True)
         h.attrs["surfaces"] = json.dumps(res.surfaces)
         h.attrs["impact_surfaces"] = json.dumps(res.impact_surfaces)
+        h.attrs["units"] = json.dumps(res.units)
         for k in ("x_values", "y_values", "done", "type_code", "n", "period", "impacts",
                   "max_impact_velocity"):
             h.create_dataset(k, data=getattr(res, k))
@@ -539,6 +542,7 @@ def load_scan(path: str) -> ScanResult:
         res = _empty(d, xv, yv, surfaces)
         res.impact_surfaces = json_list(h, "impact_surfaces", path, default=surfaces)
         res.problem_identity = str_attr(h, "problem_identity", path, "") or None
+        res.units = json_attr(h, "units", path, default={})
         done = dataset(h, "done", path, (ny, nx), dtype=None)
         if done.dtype != bool:
             raise InputError(f"{path}: damaged scan file (dataset 'done' is not boolean)")
@@ -714,6 +718,7 @@ def scan(problem, x=("v", 0.0, 1.0, 2), y=("mu", 0.0, 1.0, 2), *, t_end: float,
     if res is None:
         res = _empty(definition, xv, yv, surfaces)
     res.impact_surfaces = list(problem.impact_surface_names)
+    res.units = dict(problem.units)
     res.problem_identity = problem_identity(problem)
     res.path, res.interrupted = path, False
     if replaces and progress:

@@ -850,6 +850,7 @@ def _common_attrs(h, kind: str, version: int, problem: Problem) -> None:
     h.attrs["format_version"] = int(version)
     h.attrs["problem"] = problem.name
     h.attrs["problem_identity"] = problem_identity(problem)
+    h.attrs["units"] = json.dumps(dict(problem.units))
 
 
 def save_trajectory(traj: Trajectory, path: str, motion: Motion | None = None) -> str:
@@ -929,6 +930,7 @@ def load_trajectory(path: str) -> dict:
         out = {"problem": str_attr(h, "problem", path), "problem_identity": _identity(h, path),
                "params": params, "state_names": names, "status": str_attr(h, "status", path),
                "message": str_attr(h, "message", path, ""),
+               "units": json_attr(h, "units", path, default={}),
                "t_end": float(h.attrs["t_end"]), "transient": float(h.attrs["transient"]),
                "motion": motion, "t": t, "x": dataset(h, "x", path, (len(t), n)),
                "section_times": st,
@@ -1134,6 +1136,7 @@ def load_sweeps(path: str) -> dict:
             raise InputError(f"{path}: damaged contin file (attribute 'params' is not a dict)")
         out = {"problem": str_attr(h, "problem", path), "problem_identity": _identity(h, path),
                "param": str_attr(h, "param", path), "params": params, "state_names": names,
+               "units": json_attr(h, "units", path, default={}),
                "impact_surfaces": json_list(h, "impact_surfaces", path, default=[]),
                "status": str_attr(h, "status", path, "completed"), "coexistence": None,
                "runs": {}}

@@ -256,6 +256,20 @@ def test_progress_lines_with_eta_and_quiet():
     assert s.getvalue() == ""
 
 
+def test_a_long_step_is_not_silent():
+    """The first step compiles the model (minutes for the bogie): the watchdog says so."""
+    import time
+
+    s = io.StringIO()
+    with Progress("po", param="v", start=1.0, stop=2.0, every=0.1, stream=s):
+        time.sleep(0.35)
+    text = s.getvalue()
+    assert "compiles the model" in text and "still working" in text
+    n = text.count("\n")
+    time.sleep(0.3)
+    assert s.getvalue().count("\n") == n  # the watchdog stops with the run
+
+
 def test_progress_in_a_log_for_cycles_and_curves(wheelset_analysis):
     _, d = wheelset_analysis
     env = {"CONTIN_PROGRESS_EVERY": "0"}

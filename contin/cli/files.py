@@ -9,17 +9,48 @@ from typing import List, Optional
 
 import typer
 
-from .common import (_PROBLEM_OPTION, _TRUST_OPTION, _file_kind, _guard, _parse_floats, app)
+from ..plot import MEASURES
+from .common import (QUIET_OPTION, VERBOSE_OPTION, _PROBLEM_OPTION, _TRUST_OPTION, _err,
+                     _file_kind, _guard, _parse_floats, app, examples)
 
 
-@app.command("plot")
+_MEASURE_HELP = ("the vertical axis of a one-parameter diagram: **value** (default) — an "
+                 "equilibrium's state, the cycles' max and min of it over the orbit; "
+                 "**amplitude** — |x| of an equilibrium, max |x| over a cycle (a sweep's "
+                 "measure); **norm** — the Euclidean norm of the state vector (cycles: of the "
+                 "amplitude vector)")
+
+
+@app.command("plot", epilog=examples(
+    "contin plot eq.h5 po.h5 --state y --measure amplitude -o bif.png",
+    "contin plot po.h5 --multipliers LPC1"))
 @_guard
 def plot_cmd(
-    files: List[str] = typer.Argument(..., help="branch file(s) (.h5), a scan file, or a sweep "
-                                      "file followed by branch files to overlay"),
-    out: Optional[str] = typer.Option(None, "-o", "--output", help="figure file (.png)"),
-    state: Optional[str] = typer.Option(None, "--state", help="state to draw (default: the one "
-                                        "that varies most)"),
+    files: List[str] = typer.Argument(..., help="branch files (.h5) overlaid in one diagram; "
+                                      "or a scan file, or a sweep file, first, with branch "
+                                      "files after it overlaid"),
+    out: Optional[str] = typer.Option(None, "-o", "--output", help="the figure (.png, .pdf, "
+                                      ".svg; default: the first file's name with .png)"),
+    state: Optional[str] = typer.Option(None, "--state", help="the state drawn (default: with "
+                                        "a cycle branch the first state, else the one that "
+                                        "varies most along the first branch; a sweep: the "
+                                        "largest amplitude)"),
+    measure: Optional[str] = typer.Option(None, "--measure", help=_MEASURE_HELP),
+    x: Optional[str] = typer.Option(None, "--x", help="the parameter across: for a "
+                                    "one-parameter diagram the continued one (the default); "
+                                    "for two-parameter curves and scan maps either parameter "
+                                    "(default: the curve's continued parameter, the scan's x)"),
+    y: Optional[str] = typer.Option(None, "--y", help="the parameter up, for two-parameter "
+                                    "curves and scan maps (default: the other one); with "
+                                    "one-parameter branches a parameter draws their special "
+                                    "points in the (--x, --y) plane, and amplitude, norm or "
+                                    "value (not parameters) stand for --measure"),
+    multipliers: Optional[str] = typer.Option(None, "--multipliers", help="LABEL: the Floquet "
+                                              "multipliers at that special point of a cycle "
+                                              "branch on the unit circle (the eigenvalues of "
+                                              "an equilibrium branch, with the imaginary "
+                                              "axis), the critical ones highlighted; labels "
+                                              "are case-insensitive"),
     phase: Optional[str] = typer.Option(None, "--phase", help="X,Y: phase portraits of orbits "
                                         "of a cycle branch (e.g. y_w1,dy_w1), with the "
                                         "switching surfaces on X drawn as lines"),
@@ -28,75 +59,144 @@ def plot_cmd(
     maps: str = typer.Option("both", "--maps", help="scan files: patterns, impacts or both"),
     problem: Optional[str] = _PROBLEM_OPTION,
     trust: bool = _TRUST_OPTION,
+    quiet: bool = QUIET_OPTION,
+    verbose: bool = VERBOSE_OPTION,
 ):
-    """Draw a bifurcation diagram (stable solid, unstable dashed, special points labelled), or
-    with --phase the phase portraits of orbits of a cycle branch.  A scan file gives its
-    pattern and maximum-impact-velocity maps; a sweep file its diagram (amplitude, section
-    points, impact velocities), with any branch files after it overlaid."""
+    """Draw a bifurcation diagram: every branch file overlaid (a legend names them), stable
+    solid, unstable dashed, special points marked and labelled (H1, LPC1, ...), the axes in the
+    units the files declare.  Equilibria and cycles together show an equilibrium's state beside
+    the cycles' (--measure).  Two-parameter curves are drawn in their parameter plane (--x,
+    --y), with the special points of any one-parameter branch given at their parameter values.
+    --multipliers LABEL draws the multipliers (or eigenvalues) at one special point, --phase
+    the orbits of a cycle branch.  A scan file gives its pattern and impact-velocity maps, with
+    any branch files after it drawn on them (curves as lines, special points as labelled
+    markers); a sweep file its diagram (amplitude, section points, impact velocities), with the
+    branch files after it overlaid.  -v: a line per file read."""
     from ..branch import load
+    from ..errors import InputError
     from ..io import FIGURE_EXTENSIONS, check_output
-    from ..plot import plot_branch, plot_phase
 
     if out:
         check_output(out, FIGURE_EXTENSIONS, what="figure")
-    kind = _file_kind(files[0])
-    if kind == "scan":
-        from ..plot_scan import plot_scan
-        from ..scan import load_scan
+    if measure is not None and measure not in MEASURES:
+        raise InputError(f"--measure {measure!r}: expected one of {', '.join(MEASURES)}")
+    if at is not None and not phase:
+        raise InputError("--at goes with --phase X,Y (the parameter values of the orbits)")
+    if phase and multipliers:
+        raise InputError("--phase and --multipliers draw different figures: give one")
+    kinds = [_file_kind(f) for f in files]
+    for f, k in zip(files[1:], kinds[1:]):
+        if k in ("scan", "sweep", "trajectory"):
+            raise InputError(f"plot: {f} is a {k} file; a scan or sweep file goes first, "
+                             "followed by branch files only")
+    if kinds[0] == "trajectory":
+        raise InputError(f"plot: {files[0]} is a trajectory file; contin plot draws branch, "
+                         "scan and sweep files (contin info shows a trajectory file)")
+    stem = os.path.splitext(files[0])[0]
 
-        if len(files) > 1:
-            from ..errors import InputError
+    def read(f, **kw):
+        b = load(f, **kw)
+        if verbose:
+            _err(f"read {f}: {b.kind} of {b.problem_name} in "
+                 f"{', '.join(b.varying) if b.kind.endswith('_curve') else b.param}, "
+                 f"{len(b)} points, special points {', '.join(b.labels()) or 'none'}")
+        return b
 
-            raise InputError("plot: give one scan file")
-        out = out or os.path.splitext(files[0])[0] + ".png"
-        plot_scan(load_scan(files[0]), out, maps=maps)
-        print(f"figure written to {out}", file=sys.stderr)
+    def done(path):
+        if not quiet:
+            print(f"figure written to {path}", file=sys.stderr)
+
+    if kinds[0] in ("scan", "sweep"):
+        for opt, v in (("--multipliers", multipliers), ("--phase", phase)):
+            if v is not None:
+                raise InputError(f"{opt} draws branch files, not a {kinds[0]} file")
+        branches = [read(f) for f in files[1:]]
+        out = out or stem + ".png"
+        if kinds[0] == "scan":
+            from ..plot_scan import plot_scan
+            from ..scan import load_scan
+
+            for opt, v in (("--state", state), ("--measure", measure)):
+                if v is not None:
+                    raise InputError(f"{opt} applies to diagrams; a scan file gives maps "
+                                     "(--maps, --x, --y)")
+            res = load_scan(files[0])
+            if verbose:
+                _err(f"read {files[0]}: scan of {res.definition.get('problem')} over "
+                     f"({res.x_param}, {res.y_param}), {int(res.done.sum())} of "
+                     f"{res.done.size} cells done")
+            plot_scan(res, out, maps=maps, branches=branches, x=x, y=y)
+        else:
+            from ..plot_scan import plot_sweep
+            from ..simulate import load_sweeps
+
+            if y is not None:
+                if y in MEASURES:
+                    measure = measure or y
+                else:
+                    raise InputError(f"--y {y}: a sweep diagram's vertical axes are its "
+                                     "amplitude, section points and impact velocities")
+            data = load_sweeps(files[0])
+            if verbose:
+                _err(f"read {files[0]}: sweep of {data['problem']} in {data['param']} "
+                     f"({', '.join(data['runs'])})")
+            plot_sweep(data, branches, out, state=state, x=x, measure=measure)
+        done(out)
         return
-    if kind == "sweep":
-        from ..plot_scan import plot_sweep
-        from ..simulate import load_sweeps
+    branches = [read(f) for f in files]
+    if multipliers is not None:
+        from ..plot import plot_multipliers
 
-        out = out or os.path.splitext(files[0])[0] + ".png"
-        plot_sweep(load_sweeps(files[0]), [load(f) for f in files[1:]], out, state=state)
-        print(f"figure written to {out}", file=sys.stderr)
-        return
-    branches = [load(f) for f in files]
-    out = out or os.path.splitext(files[0])[0] + (".phase.png" if phase else ".png")
-    check_output(out, FIGURE_EXTENSIONS, what="figure")
-    if phase:
+        out = out or f"{stem}.{multipliers}.png"
+        check_output(out, FIGURE_EXTENSIONS, what="figure")
+        for opt, v in (("--state", state), ("--measure", measure), ("--x", x), ("--y", y)):
+            if v is not None:
+                raise InputError(f"{opt} does not apply to --multipliers (the complex plane)")
+        plot_multipliers(branches, multipliers, out)
+    elif phase:
+        from ..plot import plot_phase
+
+        out = out or stem + ".phase.png"
+        check_output(out, FIGURE_EXTENSIONS, what="figure")
         xy = [s.strip() for s in phase.split(",")]
-        if len(xy) != 2:
-            from ..errors import InputError
-
+        if len(xy) != 2 or not all(xy):
             raise InputError(f"--phase takes two states X,Y, got {phase!r}")
         if problem is not None or trust:
             branches[0] = load(files[0], problem=problem, trust_changed_problem=trust)
         plot_phase(branches[0], xy[0], xy[1], at=_parse_floats(at, "--at") if at else None,
                    path=out)
     else:
-        plot_branch(branches, out, state=state)
-    print(f"figure written to {out}", file=sys.stderr)
+        from ..plot import plot_branch
+
+        out = out or stem + ".png"
+        check_output(out, FIGURE_EXTENSIONS, what="figure")
+        plot_branch(branches, out, state=state, measure=measure, x=x, y=y)
+    done(out)
 
 
-@app.command("info")
+@app.command("info", epilog=examples("contin info aki_wheelset", "contin info po.h5"))
 @_guard
 def info_cmd(target: str = typer.Argument(..., help="a problem, or a file contin wrote "
-                                          "(branch, scan, sweep, trajectory)")):
-    """Show a problem's states and parameters, or what a file holds — its kind, the problem's
-    recorded identity (never loaded or run), its status and special points."""
+                                          "(branch, scan, sweep, trajectory)"),
+             quiet: bool = QUIET_OPTION, verbose: bool = VERBOSE_OPTION):
+    """Show a problem's states, parameters and units, or what a file holds — its kind, the
+    problem's recorded identity (never loaded or run), the units it declares ({} when none),
+    its status and special points.  One JSON object on stdout.  -v: every dataset of a scan,
+    sweep or trajectory file (default: the first 40)."""
     if target.endswith(".h5") or (os.path.exists(target) and not target.endswith(".py")):
-        print(json.dumps(_file_info(target), indent=2))
+        print(json.dumps(_file_info(target, every=verbose), indent=2))
         return
     from ..problem import load_problem
 
     p = load_problem(target)
     print(json.dumps({"name": p.name, "states": list(p.state_names), "params": p.params,
+                      "units": dict(getattr(p, "units", {}) or {}),
                       "param_bounds": {k: p.describe_bounds(k) for k in p.param_bounds},
                       "x0": p.x0.tolist(), "surfaces": list(p.surfaces),
                       "identity": p.identity}, indent=2))
 
 
-def _file_info(path: str) -> dict:
+def _file_info(path: str, every: bool = False) -> dict:
     """``contin info FILE``: validated, and nothing named in the file is imported."""
     from ..branch import _jsonable, load
     from ..io import _attr, json_attr, open_h5, reading
@@ -113,23 +213,28 @@ def _file_info(path: str) -> dict:
                         else {"kind": "legacy", "name": attrs.get("problem"),
                               "source": attrs.get("problem_source")})
             for k in ("definition", "params", "motion", "state_names", "surfaces",
-                      "impact_surfaces", "problem_identity"):
+                      "impact_surfaces", "problem_identity", "units"):
                 if k in attrs:
                     attrs[k] = json_attr(f, k, path)
             attrs.pop("problem_source", None)
+            units = attrs.pop("units", None)
+            if units is None and isinstance(attrs.get("definition"), dict):
+                units = attrs["definition"].get("units")
             datasets = []
             f.visit(lambda name: datasets.append(name) if hasattr(f[name], "shape") and
-                    name.count("/") < 2 else None)
+                    (every or name.count("/") < 2) else None)
         return _jsonable({"file": path, "kind": kind, "problem": describe_identity(identity),
-                          "problem_identity": identity, "attributes": attrs,
-                          "datasets": sorted(datasets)[:40]})
+                          "problem_identity": identity, "units": dict(units or {}),
+                          "attributes": attrs,
+                          "datasets": sorted(datasets) if every else sorted(datasets)[:40]})
     from ..branch import read_header
 
     b = load(path)  # validates; resolves no problem
     d = b.to_dict(path)
     return {"file": path, "kind": b.kind, "format_version": read_header(path)["format_version"],
             "problem": describe_identity(b.identity), "problem_identity": b.identity,
-            **{k: v for k, v in d.items() if k not in ("kind", "problem_identity")},
+            "units": dict(b.units),
+            **{k: v for k, v in d.items() if k not in ("kind", "problem_identity", "units")},
             "contin_version": b.contin_version, "settings": _jsonable(b.settings)}
 
 
@@ -143,10 +248,27 @@ def _kind_loader(kind: str):
             "trajectory": getattr(_simulate, "load_trajectory", None)}.get(kind)
 
 
-@app.command("problems")
-def problems_cmd():
-    """List the built-in problems."""
+@app.command("problems", epilog=examples("contin problems", "contin problems -v"))
+def problems_cmd(quiet: bool = QUIET_OPTION, verbose: bool = VERBOSE_OPTION):
+    """List the built-in problems, one name a line; -v adds each one's first docstring line
+    (read from its file, nothing imported)."""
     from ..problem import builtin_problems
 
     for name in builtin_problems():
-        print(name)
+        print(f"{name:<20} {_summary_line(name)}".rstrip() if verbose else name)
+
+
+def _summary_line(name: str) -> str:
+    """The first line of a built-in problem's module docstring, read without importing it."""
+    import ast
+    import importlib.util
+
+    try:
+        spec = importlib.util.find_spec(f"contin.problems.{name}")
+        origin = spec.origin if spec is not None else None
+        with open(origin, encoding="utf-8") as f:
+            doc = ast.get_docstring(ast.parse(f.read())) or ""
+    except (OSError, SyntaxError, ImportError, TypeError, ValueError):
+        return ""
+    para = " ".join(doc.strip().split("\n\n")[0].split()).replace("``", "")
+    return para if len(para) <= 96 else para[:95].rsplit(" ", 1)[0].rstrip(",;:") + " …"

@@ -75,7 +75,7 @@ def simulate_cmd(
     code = exit_code_for(traj.status)
     summary = {"kind": "trajectory", "problem": prob.name, "params": traj.params,
                "status": traj.status, "message": traj.message, "exit_code": code, "file": out,
-               "motion": motion.to_dict(),
+               "motion": motion.to_dict(), "units": dict(prob.units),
                "impact_velocity_max": {k: (float(np.max(v.velocity)) if len(v.velocity) else None)
                                        for k, v in traj.impacts.items()}}
     if as_json:
@@ -183,7 +183,7 @@ def sweep_cmd(
             written = output.finish(lambda p: save_sweeps(p, prob, runs, flags), stopped)
     status = "interrupted" if stopped else "completed"
     summary = {"kind": "sweep", "problem": prob.name, "param": name, "status": status,
-               "file": written, **{k: r.summary() for k, r in runs.items()}}
+               "file": written, "units": dict(prob.units), **{k: r.summary() for k, r in runs.items()}}
     if flags is not None:
         summary["coexistence"] = [float(v) for v, f in zip(values, flags) if f]
     if stopped:
