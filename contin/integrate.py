@@ -372,8 +372,13 @@ def _dense(x0, x1, ks, h):
 
 
 def solve(f: Callable, x0, t_end, args, *, ts=None, rtol: float = 1e-9, atol: float = 1e-12,
-          h0=None, max_steps: int = 100_000, surfaces=None, max_crossings: int = 256) -> Solution:
+          h0=None, max_steps: int = 100_000, surfaces=None, max_crossings: int = 256,
+          report: Callable | None = None, report_every: int = 256) -> Solution:
     """Integrate from ``t = 0`` to ``t_end`` with adaptive DOPRI5; states at ``ts`` by dense output.
+
+    ``report(t)``: a host function called (``jax.debug.callback``) every ``report_every``
+    accepted steps with the time reached — progress from inside the one compiled loop, which
+    leaves the steps, and so the solution, exactly as without it.
 
     ``surfaces``: optional ``g(x, args) -> (k,)``.  An accepted step that changes the side of a
     surface is cut at the crossing, located on the step's dense output by Newton's method (with
@@ -481,6 +486,10 @@ def solve(f: Callable, x0, t_end, args, *, ts=None, rtol: float = 1e-9, atol: fl
         nrej = nrej + (~accept).astype(nrej.dtype)
         status = jnp.where(nst + nrej >= max_steps, 1, status)
         status = jnp.where(h_new < 1e-14 * jnp.maximum(jnp.abs(t), 1.0), 2, status)
+        if report is not None:
+            due = accept & (nst % report_every == 0)
+            jax.lax.cond(due, lambda tt: jax.debug.callback(report, tt), lambda tt: None,
+                         jax.lax.stop_gradient(t))
         return t, x, k1, h_new, xs, j, nst, nrej, nfev + 6, status, ev
 
     zero = jnp.asarray(0)

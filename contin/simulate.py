@@ -165,8 +165,20 @@ def _surfaces_fn(problem: Problem, h: Callable):
     return G
 
 
-def _compiled(problem: Problem, method: str, K: int, n_out: int, h: Callable):
-    key = ("simulate", method, K, n_out, h)
+#: where a compiled DOPRI5 run with progress reports the time it reached (host side): the
+#: compiled code calls `_report`, which forwards to the callback of the run in progress
+_REPORT_TO: list = [None]
+
+
+def _report(t) -> None:
+    target = _REPORT_TO[0]
+    if target is not None:
+        target(float(t))
+
+
+def _compiled(problem: Problem, method: str, K: int, n_out: int, h: Callable,
+              progress: bool = False):
+    key = ("simulate", method, K, n_out, h) + (("progress",) if progress else ())
 
     def build():
         f, G, name = problem.f, _surfaces_fn(problem, h), problem.name
@@ -180,7 +192,8 @@ def _compiled(problem: Problem, method: str, K: int, n_out: int, h: Callable):
                 # a field that is not finite at x0 would give solve a NaN first step: don't start
                 ok0 = jnp.all(jnp.isfinite(f(x0, pvec)))
                 s = solve(f, x0, jnp.where(ok0, T, 0.0), pvec, ts=ts, rtol=rtol, atol=atol,
-                          max_steps=max_steps, surfaces=G, max_crossings=K)
+                          max_steps=max_steps, surfaces=G, max_crossings=K,
+                          report=_report if progress else None)
                 s = s._replace(status=jnp.where(ok0, s.status, 2))
                 return s, rates(s.crossings.x, pvec)
         else:
@@ -359,8 +372,20 @@ def simulate(problem, t_end: float, *, params: Mapping[str, float] | None = None
                 jnp.asarray(int(max_steps)))
         status, stats = 0, {"n_steps": 0, "n_rejected": 0, "nfev": 0}
         x_start, t_reached = jnp.asarray(x0), 0.0
+        run = fns["run"]
+        if on_progress is not None:  # the variant that reports from inside its loop
+            run = _compiled(problem, method, K, n_out, st["h"], progress=True)["run"]
+
+        def phase(offset, *a):
+            _REPORT_TO[0] = (None if on_progress is None else
+                             lambda t: on_progress(offset + t, t_end))
+            try:
+                return run(*a)
+            finally:
+                _REPORT_TO[0] = None
+
         if transient > 0:
-            s, _ = fns["run"](x_start, jnp.asarray(transient), pvec, jnp.asarray(
+            s, _ = phase(0.0, x_start, jnp.asarray(transient), pvec, jnp.asarray(
                 np.linspace(0.0, transient, n_out)), *args[2:])
             status, x_start, t_reached = int(s.status), s.x, float(s.t)
             for k in stats:
@@ -370,7 +395,7 @@ def simulate(problem, t_end: float, *, params: Mapping[str, float] | None = None
             if interrupt.stop_requested():
                 status = 3
         if status == 0:
-            s, rates = fns["run"](x_start, jnp.asarray(T_main), *args)
+            s, rates = phase(transient, x_start, jnp.asarray(T_main), *args)
             status, t_reached = int(s.status), transient + float(s.t)
             for k in stats:
                 stats[k] += int(getattr(s, k))

@@ -34,7 +34,8 @@ def _same(a, b):
 def test_progress_hook_keeps_the_trajectory(name, t_end, kw, meth):
     """With on_progress the run is the one without it (final state, samples, section and
     impact times); the hook sees increasing times ending at t_end: after each RK4 chunk of
-    RK4_CHUNK steps, and for DOPRI5 after the transient and at the end."""
+    RK4_CHUNK steps; for DOPRI5 every 256 accepted steps from inside the compiled loop, after
+    the transient and at the end."""
     ref = simulate(name, t_end, **kw, **meth)
     calls = []
     got = simulate(name, t_end, **kw, **meth, on_progress=lambda t, T: calls.append((t, T)))
@@ -50,7 +51,7 @@ def test_progress_hook_keeps_the_trajectory(name, t_end, kw, meth):
         h = t_end / n_steps
         np.testing.assert_allclose(ts[:-1], h * RK4_CHUNK * np.arange(1, len(ts)), rtol=1e-14)
     else:
-        assert ts == [kw["transient"], t_end]
+        assert kw["transient"] in ts and len(ts) >= 2
 
 
 def _stop_after(monkeypatch, k, calls):

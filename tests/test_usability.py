@@ -291,6 +291,22 @@ def test_progress_in_a_log_for_cycles_and_curves(wheelset_analysis):
 
 
 # -- simulate and sweep -------------------------------------------------------------------
+def test_dopri5_reports_progress_from_inside_its_loop_without_changing_it():
+    from contin.simulate import simulate
+
+    kw = dict(x0=[1.0, 1.0, 1.0])
+    plain = simulate("lorenz", 300.0, **kw)
+    seen = []
+    watched = simulate("lorenz", 300.0, on_progress=lambda t, T: seen.append((t, T)), **kw)
+    assert np.array_equal(plain.x, watched.x) and plain.stats == watched.stats
+    ts = [t for t, _ in seen]
+    assert all(T == 300.0 for _, T in seen)
+    assert ts == sorted(ts) and ts[0] == 0.0 and ts[-1] == pytest.approx(300.0)
+    # one report every 256 accepted steps from inside the loop, one at the start and the end
+    assert len(ts) == plain.stats["n_steps"] // 256 + 2 and len(ts) > 4
+
+
+
 def test_planar_transient_is_not_chaos_and_says_what_to_raise():
     r = invoke("simulate", "bautin", "--set", "beta1=0.01", "--x0", "0.001,0", "--t-end", "150",
                "--transient", "80", "--json")
@@ -301,6 +317,10 @@ def test_planar_transient_is_not_chaos_and_says_what_to_raise():
     r = invoke("simulate", "bautin", "--set", "beta1=0.01", "--x0", "0.001,0", "--t-end", "150",
                "--transient", "80")
     assert "unidentified (transient)" in r.stdout and "raise --t-end" in r.stdout
+    code, _, err = cli("simulate", "bautin", "--set", "beta1=0.01", "--x0", "0.001,0",
+                       "--t-end", "150", "--transient", "80", env={"CONTIN_PROGRESS_EVERY": "0"})
+    assert code == 0 and "contin simulate:" in err and "t=150 s" not in err  # bautin: no units
+    assert re.search(r"contin simulate: .*t=150\b", err)
 
 
 def test_sweep_direction_down_starts_at_the_top():

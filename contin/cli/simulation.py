@@ -38,10 +38,11 @@ def simulate_cmd(
     transient (equilibrium, periodic n with impacts per surface and the problem's n-p-q label,
     or unidentified with a hint: quasi-periodic, chaotic, or transient — not settled yet, with
     what to raise).  Exit status 1 when the trajectory diverged (the reason on stderr).
-    With --method rk4 the run goes in compiled chunks: progress is shown, and Ctrl-C (SIGTERM)
-    stops at the next chunk keeping the trajectory so far (-o NAME.partial.h5, status
-    "interrupted", exit 130/143).  A dopri5 run is two compiled calls (transient, record):
-    Ctrl-C stops between them, a second Ctrl-C aborts at once."""
+    Progress is shown for both integrators. With --method rk4 the run goes in compiled chunks:
+    Ctrl-C (SIGTERM) stops at the next chunk keeping the trajectory so far (-o
+    NAME.partial.h5, status "interrupted", exit 130/143). A dopri5 run is two compiled calls
+    (transient, record) that report progress from inside: Ctrl-C stops between them, a second
+    Ctrl-C aborts at once."""
     from ..io import check_output
 
     if out:
