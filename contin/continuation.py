@@ -447,7 +447,7 @@ def run(curve, start: Point, correct: Corrector, settings: Settings, stop: float
                             "(it grows without bound) at ")
                            + f"{curve.param_name}={_shown(curve, new.u[k]):.10g}"
                            + ("" if not math.isfinite(xmax) else
-                              "; raise x_bound if this is expected"))
+                              "; raise Settings(x_bound=...) if this is expected"))
                 break
             end = curve.check(new) if hasattr(curve, "check") else None
             if end is not None:

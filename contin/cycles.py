@@ -527,12 +527,14 @@ def _from_start(start, problem, param, stop, settings, sh, span, p0, n, m, windo
             raise NumericalError(
                 f"Newton's method did not converge on the first orbit near {start.label} "
                 f"({param}={p0:.10g}, amplitude {2 * start_info['epsilon']:.3g}); try a smaller "
-                "or larger Shooting(initial_amplitude=...), more steps per period, or more segments")
+                "or larger --initial-amplitude, more --steps per period, or more --segments (in "
+                "Python Shooting(initial_amplitude=..., steps=..., segments=...))")
         first.info = curve.describe(first)
         ptp = float(np.max(first.info["extent"][1] - first.info["extent"][0]))
         if ptp < 1e-3 * start_info["epsilon"]:
             raise NumericalError(f"the first orbit near {start.label} collapsed onto the "
-                                 "equilibrium; try a larger Shooting(initial_amplitude=...)")
+                                 "equilibrium; try a larger --initial-amplitude "
+                                 "(Shooting(initial_amplitude=...))")
         curve.accept(first)
         if (first.u[-1] - p0) * (stop - p0) < 0:
             warnings.warn(f"the cycles from {start.label} start on the side {param} "

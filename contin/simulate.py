@@ -596,7 +596,7 @@ def _message(problem, stat, t_reached, x_end, xs, K, settings) -> str:
                 "trajectory up to there is kept")
     if stat == "max_events":
         return (f"more than {K} crossings after the transient: only the first {K} were recorded "
-                "(raise max_events or shorten t_end)")
+                "(shorten --t-end; in Python raise max_events=)")
     fin = xs[np.all(np.isfinite(xs), axis=1)]
     where = ""
     if t_reached == 0.0:

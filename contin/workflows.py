@@ -106,8 +106,8 @@ class Analysis:
             if kind == "subcritical" and h.get("cycles_file"):
                 out.append(f"no fold of cycles on {h['cycles_file']} down to "
                            f"{p} = {_quantity(min(self.equilibria.values), u)}: the nonlinear "
-                           "critical speed is below the range analysed (lower the start or "
-                           "raise the window)")
+                           "critical speed is below the range analysed (start lower: --set "
+                           f"{p}=LOWER)")
             return out
         if non.label != lin.label:
             amp = ", ".join(f"{s} {_quantity(a, unit(self.units, s), 3)}"
