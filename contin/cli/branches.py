@@ -6,10 +6,11 @@ from typing import List, Optional
 
 import typer
 
-from .common import (COLUMNS_OPTION, QUIET_OPTION, VERBOSE_OPTION, _PROBLEM_OPTION,
-                     _TRUST_OPTION, _check_out, _enable_cache, _finish, _guard, _load_start,
-                     _parse_direction, _parse_sets, _parse_window, _parse_x0, _progress,
-                     _settings, _state_vector, app, examples)
+from .common import (COLUMNS_OPTION, DS_MAX_OPTION, DS_MIN_OPTION, DS_OPTION, JSON_OPTION,
+                     MAX_STEPS_OPTION, _PROBLEM_OPTION, QUIET_OPTION, SET_OPTION, _TRUST_OPTION,
+                     VERBOSE_OPTION, app, _check_out, _enable_cache, examples, _finish, _guard,
+                     _load_start, _parse_direction, _parse_sets, _parse_window, _parse_x0,
+                     _progress, _settings, _state_vector)
 
 from ..tables import check_columns
 
@@ -26,15 +27,15 @@ def eq_cmd(
     stop: float = typer.Option(..., "--stop", help="parameter value where the branch ends"),
     start_from: Optional[str] = typer.Option(None, "--start-from", help="FILE:LABEL to restart "
                                              "from (a BP switches branches)"),
-    set_: Optional[List[str]] = typer.Option(None, "--set", help="NAME=VALUE parameter override"),
+    set_: Optional[List[str]] = SET_OPTION,
     x0: Optional[str] = typer.Option(None, "--x0", help="start state: n comma-separated numbers "
                                      "or NAME=VALUE,... over the problem's x0"),
     out: Optional[str] = typer.Option(None, "-o", "--output", help="branch file (.h5)"),
-    as_json: bool = typer.Option(False, "--json", help="print one JSON object on stdout"),
-    ds: Optional[float] = typer.Option(None, "--ds", help="initial arclength step"),
-    ds_max: Optional[float] = typer.Option(None, "--ds-max", help="largest arclength step"),
-    ds_min: Optional[float] = typer.Option(None, "--ds-min", help="smallest arclength step"),
-    max_steps: Optional[int] = typer.Option(None, "--max-steps", min=1, help="most steps"),
+    as_json: bool = JSON_OPTION,
+    ds: Optional[float] = DS_OPTION,
+    ds_max: Optional[float] = DS_MAX_OPTION,
+    ds_min: Optional[float] = DS_MIN_OPTION,
+    max_steps: Optional[int] = MAX_STEPS_OPTION,
     direction: Optional[str] = typer.Option(None, "--direction", help=_DIRECTION_HELP),
     columns: Optional[str] = COLUMNS_OPTION,
     quiet: bool = QUIET_OPTION,
@@ -103,7 +104,7 @@ def po_cmd(
     param: Optional[str] = typer.Option(None, "--param", "-p", help="continued parameter "
                                         "(default: that of the saved branch)"),
     out: Optional[str] = typer.Option(None, "-o", "--output", help="branch file (.h5)"),
-    as_json: bool = typer.Option(False, "--json", help="print one JSON object on stdout"),
+    as_json: bool = JSON_OPTION,
     segments: Optional[int] = typer.Option(None, "--segments", min=1, help="shooting segments"),
     steps: Optional[int] = typer.Option(None, "--steps", min=4, help="integration steps per "
                                         "period"),
@@ -122,10 +123,10 @@ def po_cmd(
                                          "ends where the parameter NAME (the continued one) "
                                          "leaves this interval (default: the start-stop "
                                          "interval widened by its length)"),
-    ds: Optional[float] = typer.Option(None, "--ds", help="initial arclength step"),
-    ds_max: Optional[float] = typer.Option(None, "--ds-max", help="largest arclength step"),
-    ds_min: Optional[float] = typer.Option(None, "--ds-min", help="smallest arclength step"),
-    max_steps: Optional[int] = typer.Option(None, "--max-steps", min=1, help="most steps"),
+    ds: Optional[float] = DS_OPTION,
+    ds_max: Optional[float] = DS_MAX_OPTION,
+    ds_min: Optional[float] = DS_MIN_OPTION,
+    max_steps: Optional[int] = MAX_STEPS_OPTION,
     columns: Optional[str] = COLUMNS_OPTION,
     quiet: bool = QUIET_OPTION,
     verbose: bool = VERBOSE_OPTION,
@@ -204,11 +205,11 @@ def _curve_options(kind: str, what: str):
         log: Optional[bool] = typer.Option(None, "--log/--no-log", help="continue in log10 of "
                                            "the parameter (default: automatic for wide ranges)"),
         out: Optional[str] = typer.Option(None, "-o", "--output", help="curve file (.h5)"),
-        as_json: bool = typer.Option(False, "--json", help="print one JSON object on stdout"),
-        ds: Optional[float] = typer.Option(None, "--ds", help="initial arclength step"),
-        ds_max: Optional[float] = typer.Option(None, "--ds-max", help="largest arclength step"),
-        ds_min: Optional[float] = typer.Option(None, "--ds-min", help="smallest arclength step"),
-        max_steps: Optional[int] = typer.Option(None, "--max-steps", min=1, help="most steps"),
+        as_json: bool = JSON_OPTION,
+        ds: Optional[float] = DS_OPTION,
+        ds_max: Optional[float] = DS_MAX_OPTION,
+        ds_min: Optional[float] = DS_MIN_OPTION,
+        max_steps: Optional[int] = MAX_STEPS_OPTION,
         columns: Optional[str] = COLUMNS_OPTION,
         quiet: bool = QUIET_OPTION,
         verbose: bool = VERBOSE_OPTION,

@@ -1,7 +1,6 @@
-"""Shared pieces of the ``contin`` command (typer): the app, error mapping, option parsing. Exit status: 0 success, 2 bad input, 1 numerical failure; the
-message on stderr says what failed and what to try. ``--json`` prints exactly one JSON object on
-stdout; progress and logs go to stderr.
-"""
+"""Shared pieces of the ``contin`` command (typer): the app, the error mapping (exit status 0
+success, 2 bad input, 1 numerical failure, 130/143 interrupted; one line on stderr), the options
+every command spells the same way, and their parsing."""
 
 from __future__ import annotations
 
@@ -41,6 +40,14 @@ QUIET_OPTION = typer.Option(False, "--quiet", "-q", help="no progress and no not
 VERBOSE_OPTION = typer.Option(False, "--verbose", "-v", help="a line per step on stderr "
                               "(step, parameter, Newton iterations, arclength step)")
 
+
+#: options spelled and explained the same way in every command that has them
+JSON_OPTION = typer.Option(False, "--json", help="print one JSON object on stdout")
+SET_OPTION = typer.Option(None, "--set", help="NAME=VALUE parameter override (repeatable)")
+DS_OPTION = typer.Option(None, "--ds", help="initial arclength step")
+DS_MAX_OPTION = typer.Option(None, "--ds-max", help="largest arclength step")
+DS_MIN_OPTION = typer.Option(None, "--ds-min", help="smallest arclength step")
+MAX_STEPS_OPTION = typer.Option(None, "--max-steps", min=1, help="most steps")
 
 #: ``--columns`` of the commands that print a branch's table (contin.tables)
 COLUMNS_OPTION = typer.Option(None, "--columns", help="comma-separated columns of the table of "

@@ -8,9 +8,9 @@ from typing import List, Optional
 import numpy as np
 import typer
 
-from .common import (QUIET_OPTION, VERBOSE_OPTION, _DT_OPTION, _X0_OPTION, _console,
-                     _enable_cache, _err, _guard, _parse_direction, _parse_range, _parse_sets,
-                     _parse_x0, app, examples, exit_code_for)
+from .common import (_DT_OPTION, JSON_OPTION, QUIET_OPTION, SET_OPTION, VERBOSE_OPTION, _X0_OPTION,
+                     app, _console, _enable_cache, _err, examples, exit_code_for, _guard,
+                     _parse_direction, _parse_range, _parse_sets, _parse_x0)
 
 
 @app.command("simulate", epilog=examples(
@@ -23,14 +23,14 @@ def simulate_cmd(
     t_end: float = typer.Option(..., "--t-end", help="end time (time units of the problem)"),
     transient: float = typer.Option(0.0, "--transient", help="time discarded before the "
                                     "sections and impacts are recorded"),
-    set_: Optional[List[str]] = typer.Option(None, "--set", help="NAME=VALUE parameter override"),
+    set_: Optional[List[str]] = SET_OPTION,
     x0: Optional[str] = _X0_OPTION,
     method: str = typer.Option("dopri5", "--method", help="dopri5 (adaptive) or rk4 (fixed "
                                "step, --dt)"),
     dt: Optional[float] = _DT_OPTION,
     rtol: float = typer.Option(1e-9, "--rtol"),
     out: Optional[str] = typer.Option(None, "-o", "--output", help="trajectory file (.h5)"),
-    as_json: bool = typer.Option(False, "--json", help="print one JSON object on stdout"),
+    as_json: bool = JSON_OPTION,
     quiet: bool = QUIET_OPTION,
     verbose: bool = VERBOSE_OPTION,
 ):
@@ -123,7 +123,7 @@ def sweep_cmd(
                               "values where the two disagree (coexisting motions)"),
     direction: str = typer.Option("up", "--direction", help="up (LO to HI) or down (HI to LO): "
                                   "the sense of the (first) sweep"),
-    set_: Optional[List[str]] = typer.Option(None, "--set", help="NAME=VALUE parameter override"),
+    set_: Optional[List[str]] = SET_OPTION,
     x0: Optional[str] = _X0_OPTION,
     kick: float = typer.Option(1e-6, "--kick", help="relative perturbation of the state carried "
                                "from one value to the next"),
@@ -131,7 +131,7 @@ def sweep_cmd(
                                "step, --dt)"),
     dt: Optional[float] = _DT_OPTION,
     out: Optional[str] = typer.Option(None, "-o", "--output", help="sweep file (.h5)"),
-    as_json: bool = typer.Option(False, "--json", help="print one JSON object on stdout"),
+    as_json: bool = JSON_OPTION,
     quiet: bool = QUIET_OPTION,
     verbose: bool = VERBOSE_OPTION,
 ):
@@ -184,7 +184,8 @@ def sweep_cmd(
             written = output.finish(lambda p: save_sweeps(p, prob, runs, flags), stopped)
     status = "interrupted" if stopped else "completed"
     summary = {"kind": "sweep", "problem": prob.name, "param": name, "status": status,
-               "file": written, "units": dict(prob.units), **{k: r.summary() for k, r in runs.items()}}
+               "file": written, "units": dict(prob.units),
+               **{k: r.summary() for k, r in runs.items()}}
     if flags is not None:
         summary["coexistence"] = [float(v) for v, f in zip(values, flags) if f]
     if stopped:
@@ -236,7 +237,7 @@ def scan_cmd(
                              "state carried over (the seed's way); cells: every cell from x0"),
     direction: str = typer.Option("up", "--direction", help="up or down: rows mode sweeps x "
                                   "from LO to HI (up) or from HI to LO (down)"),
-    set_: Optional[List[str]] = typer.Option(None, "--set", help="NAME=VALUE parameter override"),
+    set_: Optional[List[str]] = SET_OPTION,
     x0: Optional[str] = _X0_OPTION,
     method: str = typer.Option("rk4", "--method", help="rk4 (fixed step --dt, batched) or "
                                "dopri5 (adaptive, cell by cell)"),
@@ -261,7 +262,7 @@ def scan_cmd(
                                   "from the section residuals only)"),
     quiet: bool = QUIET_OPTION,
     verbose: bool = VERBOSE_OPTION,
-    as_json: bool = typer.Option(False, "--json", help="print one JSON object on stdout"),
+    as_json: bool = JSON_OPTION,
     trust: bool = typer.Option(False, "--trust-changed-problem", help="resume a scan although "
                                "the problem's source changed since it was started"),
 ):

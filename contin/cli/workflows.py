@@ -9,8 +9,8 @@ from typing import List, Optional
 
 import typer
 
-from .common import (QUIET_OPTION, VERBOSE_OPTION, _console, _enable_cache, _err, _guard,
-                     _parse_sets, app, examples, exit_code_for)
+from .common import (JSON_OPTION, QUIET_OPTION, SET_OPTION, VERBOSE_OPTION, app, _console,
+                     _enable_cache, _err, examples, exit_code_for, _guard, _parse_sets)
 
 
 def _parse_over(text: str, option: str = "--over"):
@@ -44,12 +44,12 @@ def hopf_type_cmd(
                              "NAME=LO:HI"),
     param: str = typer.Option("v", "--param", "-p", help="the speed parameter"),
     stop: float = typer.Option(400.0, "--stop", help="highest speed searched for the first Hopf"),
-    set_: Optional[List[str]] = typer.Option(None, "--set", help="NAME=VALUE parameter override"),
+    set_: Optional[List[str]] = SET_OPTION,
     prefix: Optional[str] = typer.Option(None, "-o", "--output", help="prefix of the files "
                                          "written (default: PROBLEM_NAME)"),
     figure: Optional[str] = typer.Option(None, "--figure", help="the figure (.png, .pdf, "
                                          ".svg; default PREFIX.png)"),
-    as_json: bool = typer.Option(False, "--json", help="print one JSON object on stdout"),
+    as_json: bool = JSON_OPTION,
     quiet: bool = QUIET_OPTION,
     verbose: bool = VERBOSE_OPTION,
 ):
@@ -102,7 +102,7 @@ def analyze_cmd(
     problem: str = typer.Argument("aki_wheelset", help="problem (default: the seed wheelset)"),
     param: str = typer.Option("v", "--param", "-p", help="speed parameter"),
     stop: float = typer.Option(400.0, "--stop", help="highest speed"),
-    set_: Optional[List[str]] = typer.Option(None, "--set", help="NAME=VALUE parameter override"),
+    set_: Optional[List[str]] = SET_OPTION,
     prefix: Optional[str] = typer.Option(None, "-o", "--output", help="prefix of the files "
                                          "written (default: the problem's name)"),
     figure: Optional[str] = typer.Option(None, "--figure", help="the figure (.png, .pdf, "
@@ -110,7 +110,7 @@ def analyze_cmd(
     no_cycles: bool = typer.Option(False, "--no-cycles", help="skip the periodic branches"),
     state: Optional[str] = typer.Option(None, "--state", help="state whose cycle amplitude is "
                                         "quoted (default: the first with a length unit)"),
-    as_json: bool = typer.Option(False, "--json", help="print one JSON object on stdout"),
+    as_json: bool = JSON_OPTION,
     quiet: bool = QUIET_OPTION,
     verbose: bool = VERBOSE_OPTION,
 ):
