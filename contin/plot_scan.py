@@ -223,7 +223,9 @@ def plot_scan(res, path: str | None = None, maps: str = "both", title: str | Non
                     ax.contour(vx, vy, Vm, levels=levels[1::2], colors="k", linewidths=0.4)
                 else:
                     cs = ax.pcolormesh(xe, ye, Vm, cmap="viridis", shading="flat")
-                fig.colorbar(cs, ax=ax, label=f"max impact velocity on {s}")
+                # beside its map (not beyond the pattern maps' legends in the same column)
+                fig.colorbar(cs, cax=ax.inset_axes([1.03, 0.0, 0.045, 1.0]),
+                             label=f"max impact velocity on {s}")
             else:
                 ax.text(0.5, 0.5, f"no impacts on {s}", ha="center", va="center",
                         transform=ax.transAxes)
@@ -294,13 +296,34 @@ def _branch_curve(branch, i: int):
     return np.abs(np.asarray(branch.x)[:, i])
 
 
+def _section_points(data: dict) -> np.ndarray:
+    n = len(data["state_names"])
+    P = [np.asarray(p).reshape(-1, n) for r in data["runs"].values() for p in r["section"]]
+    return np.concatenate(P) if P else np.zeros((0, n))
+
+
+def _section_state(data: dict, i: int) -> int:
+    """The state drawn on the section panel: ``i``, unless the section is that state's zero
+    (the wheelset's ``y = 0``), where it is always 0 — then the next state (``dy``: a
+    mechanical model lists each velocity after its displacement, as the orbit panels read it)."""
+    P = _section_points(data)
+    if not len(P) or len(data["state_names"]) < 2:
+        return i
+    amp = np.concatenate([np.asarray(r["amplitude"]) for r in data["runs"].values()])
+    scale = max(float(np.nanmax(np.abs(amp[:, i]))) if amp.size else 0.0, 1e-300)
+    if np.nanmax(np.abs(P[:, i])) > 1e-8 * scale:
+        return i
+    return (i + 1) % len(data["state_names"])
+
+
 def plot_sweep(data: dict, branches=(), path: str | None = None, state: str | None = None,
                title: str | None = None, *, x: str | None = None,
                measure: str | None = None):
     """A sweep diagram from :func:`contin.simulate.load_sweeps`: (a) the amplitude ``max |x|``
     of ``state`` per value, with the continuation ``branches`` (equilibria and cycles of the
     same problem and parameter) overlaid, stable solid and unstable dashed; (b) the Poincaré
-    section points of ``state``; then one panel per impact surface with the impact velocities
+    section points of ``state`` (where the section is ``state = 0``, of the next state: ``dy``
+    for ``y``); then one panel per impact surface with the impact velocities
     (blue: positive side, red: negative side).  Sweeps up in black, down in magenta.  ``x``
     (checked): the swept parameter; ``measure``: ``amplitude`` only (what a sweep records)."""
     import matplotlib
@@ -336,15 +359,19 @@ def plot_sweep(data: dict, branches=(), path: str | None = None, state: str | No
                              constrained_layout=True)
     axes = axes[:, 0]
     param = data["param"]
+    js = _section_state(data, i)
+    ms = 1.5 if len(_section_points(data)) > 500 else 3.0  # a cloud fine, a few points visible
     for k, r in data["runs"].items():
         c = DIRECTION_COLORS.get(k, "k")
-        axes[0].plot(r["values"], r["amplitude"][:, i], "o", ms=3, color=c,
+        # both ways: the sweep up larger, so that it shows around the sweep down where they agree
+        axes[0].plot(r["values"], r["amplitude"][:, i], "o",
+                     ms=4.5 if k == "up" and len(data["runs"]) > 1 else 3, color=c,
                      label=f"simulation, {param} {'increasing' if k == 'up' else 'decreasing'}")
         for v, P in zip(r["values"], r["section"]):
             P = np.asarray(P).reshape(-1, len(names))
             if len(P):
-                axes[1].plot(np.full(len(P), v), P[:, i], ",", color=c, ms=1)
-                axes[1].plot(np.full(len(P), v), P[:, i], ".", color=c, ms=1.5)
+                axes[1].plot(np.full(len(P), v), P[:, js], ",", color=c, ms=1)
+                axes[1].plot(np.full(len(P), v), P[:, js], ".", color=c, ms=ms)
         two = len(data["runs"]) > 1 and k == "down"
         for ax, s in zip(axes[2:], surfs):
             draw_impacts(ax, r, s, RETURN_SIDE_COLORS if two else SIDE_COLORS)
@@ -355,7 +382,8 @@ def plot_sweep(data: dict, branches=(), path: str | None = None, state: str | No
     su = units.get(state)
     axes[0].set_ylabel(f"amplitude max |{state}|" + (f" ({su})" if su else ""))
     axes[0].legend(fontsize=7, loc="best")
-    axes[1].set_ylabel(f"{_label(state, units)}\non the section")
+    axes[1].set_ylabel(f"{_label(names[js], units)}\non the section"
+                       + (f" ({state} = 0)" if js != i else ""))
     for ax, s in zip(axes[2:], surfs):
         ax.set_ylabel(f"impact velocity\n{s}")
     vals = np.concatenate([np.asarray(r["values"], float) for r in data["runs"].values()])
