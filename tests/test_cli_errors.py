@@ -945,17 +945,21 @@ def test_sweep_interrupt_in_process(tmp_path, monkeypatch):
 
 
 def test_simulate_aborts_at_once(tmp_path, monkeypatch):
-    """simulate declares its compiled call unpollable (abort_at_once) before integrating."""
+    """A dopri5 simulate declares its compiled call unpollable (abort_at_once) before
+    integrating; an rk4 one runs in chunks that poll, so it does not."""
     called = []
     monkeypatch.setattr(contin.interrupt, "abort_at_once", lambda: called.append(1))
     real = contin.simulate.simulate
 
     def check(*a, **k):
-        assert called, "abort_at_once was not called before the integration"
+        assert called == ([1] if k.get("method") == "dopri5" else []), \
+            "abort_at_once must be called before a dopri5 integration, and only then"
         return real(*a, **k)
 
     monkeypatch.setattr(contin.simulate, "simulate", check)
     assert invoke(*SIM).exit_code == 0 and called == [1]
+    called.clear()
+    assert invoke(*SIM, "--method", "rk4", "--dt", "0.01").exit_code == 0 and called == []
 
 
 # -- interrupts (real signals, subprocesses) -------------------------------------------------

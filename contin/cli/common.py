@@ -37,8 +37,9 @@ def _root(version: bool = typer.Option(False, "--version", callback=_version_cal
 #: ``-q/--quiet`` and ``-v/--verbose``, on every subcommand (docs/cli.md, the option table)
 QUIET_OPTION = typer.Option(False, "--quiet", "-q", help="no progress and no notes on stderr "
                             "(errors still go there)")
-VERBOSE_OPTION = typer.Option(False, "--verbose", "-v", help="a line per step on stderr "
-                              "(step, parameter, Newton iterations, arclength step)")
+VERBOSE_OPTION = typer.Option(False, "--verbose", "-v", help="more on stderr: a line per "
+                              "continuation step (step, parameter, Newton iterations, arclength "
+                              "step), per value or chunk done, per file read")
 
 
 #: options spelled and explained the same way in every command that has them

@@ -40,9 +40,9 @@ def simulate_cmd(
     what to raise).  Exit status 1 when the trajectory diverged (the reason on stderr).
     Progress is shown for both integrators. With --method rk4 the run goes in compiled chunks:
     Ctrl-C (SIGTERM) stops at the next chunk keeping the trajectory so far (-o
-    NAME.partial.h5, status "interrupted", exit 130/143). A dopri5 run is two compiled calls
-    (transient, record) that report progress from inside: Ctrl-C stops between them, a second
-    Ctrl-C aborts at once."""
+    NAME.partial.h5, status "interrupted", exit 130/143). A dopri5 run is one long compiled
+    call (it reports progress from inside, but cannot stop half-way): Ctrl-C aborts it at once,
+    exit 130 (143), with nothing partial to keep."""
     from ..io import check_output
 
     if out:
@@ -58,6 +58,10 @@ def simulate_cmd(
     params = _parse_sets(set_)
     start = _parse_x0(x0)
     _initial_state(prob.with_params(**params) if params else prob, start)
+    if method == "dopri5":
+        from ..interrupt import abort_at_once
+
+        abort_at_once()  # one compiled call: a stop request could not be seen until its end
     from ..progress import Progress
 
     with Progress("simulate", param="t", total=t_end, units={"t": prob.units.get("t", "")},
