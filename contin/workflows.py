@@ -104,10 +104,11 @@ class Analysis:
                    f"{lin.file}; {words.get(kind, f'type {kind}')}{freq})")
         if non is None:
             if kind == "subcritical" and h.get("cycles_file"):
-                out.append(f"no fold of cycles on {h['cycles_file']} down to "
-                           f"{p} = {_quantity(min(self.equilibria.values), u)}: the nonlinear "
-                           "critical speed is below the range analysed (start lower: --set "
-                           f"{p}=LOWER)")
+                out.append(f"the cycle branch {h['cycles_file']} has no fold of cycles with a "
+                           f"stable cycle down to {p} = "
+                           f"{_quantity(min(self.equilibria.values), u)}: the nonlinear critical "
+                           f"speed is not found in the range analysed (start lower: --set "
+                           f"{p}=LOWER; contin plot {h['cycles_file']} shows the branch)")
             return out
         if non.label != lin.label:
             amp = ", ".join(f"{s} {_quantity(a, unit(self.units, s), 3)}"
@@ -126,9 +127,9 @@ class Analysis:
                        f"{_quantity(non.value, u)} (supercritical Hopf: no hunting below it)")
         for r in self.hopf:
             for g in r.get("grazing", []):
-                out.append(f"{g['label']} of {r['cycles_file']}: the hunting cycle reaches "
-                           f"{g['surface']} at {p} = {_quantity(g[p], u)} (flange contact "
-                           "or another switching surface)")
+                out.append(f"{g['label']} of {r['cycles_file']}: the hunting cycle touches "
+                           f"the switching surface {g['surface']} at {p} = "
+                           f"{_quantity(g[p], u)} (grazing)")
             if r.get("other_cycle_bifurcations"):
                 out.append(f"{r['cycles_file']}: also " + ", ".join(r["other_cycle_bifurcations"]))
         for r in self.hopf[1:]:
@@ -243,17 +244,30 @@ def analyze(problem, param: str = "v", stop: float = 400.0, *, params: dict | No
             result.nonlinear = CriticalSpeed("nonlinear", h[param], h["label"], file,
                                              "supercritical Hopf: the Hopf speed itself",
                                              h["frequency_hz"])
-        elif h["lpc"]:
-            low = min(h["lpc"], key=lambda x: x[param])
-            result.nonlinear = CriticalSpeed("nonlinear", low[param], low["label"],
-                                             h["cycles_file"], "lowest fold of cycles on the "
-                                             "branch born at the first Hopf point",
-                                             low["frequency_hz"], low["amplitude"])
+        elif h["lpc"] and result.cycles:
+            result.nonlinear = _lowest_stable_fold(result.cycles[0], h, param)
     if fig and result.status != "interrupted":
         from .plot import plot_branch
 
         plot_branch([eq] + result.cycles, fig, title=f"{prob.name}: hunting analysis in {param}")
     return result
+
+
+def _lowest_stable_fold(po, h: dict, param: str):
+    """The nonlinear critical speed: the lowest speed where the cycle branch born at the Hopf
+    point has a stable cycle — where it ends at a fold of cycles, that LPC (None when the
+    branch has no stable cycle, or its lowest stable cycle is not at a fold)."""
+    stable = np.asarray(po.stable, dtype=bool)
+    if not stable.any():
+        return None
+    v_min = float(po.values[stable].min())
+    lpc = min(h["lpc"], key=lambda x: abs(x[param] - v_min))
+    span = float(np.ptp(po.values)) or 1.0
+    if abs(lpc[param] - v_min) > 1e-3 * span:
+        return None
+    return CriticalSpeed("nonlinear", lpc[param], lpc["label"], h["cycles_file"],
+                         "the lowest speed with a stable cycle on the branch born at the first "
+                         "Hopf point: a fold of cycles", lpc["frequency_hz"], lpc["amplitude"])
 
 
 class _Silent:
