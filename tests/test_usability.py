@@ -334,3 +334,25 @@ def test_sweep_direction_down_starts_at_the_top():
                   "--transient", "20", "--x0", "0.001,0", "--direction", "down").stdout
     order = [float(x) for x in re.findall(r"beta1=([-0-9.e+]+)", text)]
     assert order == pytest.approx([0.1, -0.15, -0.4])
+
+
+def test_nonlinear_critical_speed_is_the_lowest_stable_fold():
+    """On a branch with several folds the nonlinear critical speed is the fold where the
+    lowest stable cycle is — not the first fold, nor a fold between unstable cycles."""
+    from types import SimpleNamespace
+
+    from contin.workflows import _lowest_stable_fold
+
+    v = np.array([150.0, 120.0, 95.0, 110.0, 100.0, 89.0, 130.0])
+    stable = np.array([False, False, True, True, False, True, True])
+    lpcs = [{"label": f"LPC{k}", "v": v[i], "frequency_hz": 1.0 + k, "amplitude": {}}
+            for k, i in ((1, 2), (2, 3), (3, 5))]
+    po = SimpleNamespace(values=v, stable=stable)
+    got = _lowest_stable_fold(po, {"lpc": lpcs, "cycles_file": "po.h5"}, "v")
+    assert (got.label, got.value, got.frequency) == ("LPC3", 89.0, 4.0)
+    po = SimpleNamespace(values=v, stable=np.zeros(7, bool))
+    assert _lowest_stable_fold(po, {"lpc": lpcs, "cycles_file": "po.h5"}, "v") is None
+    stable2 = stable.copy()
+    stable2[5] = False   # the lowest stable cycle (95 m/s, LPC1) ...
+    po = SimpleNamespace(values=v, stable=stable2)
+    assert _lowest_stable_fold(po, {"lpc": lpcs, "cycles_file": "po.h5"}, "v").label == "LPC1"
