@@ -119,9 +119,9 @@ class Analysis:
                        + (f", frequency {non.frequency:.4g} {fu}" if non.frequency else "")
                        + ")")
             out.append(f"between {_quantity(non.value, u)} and {_quantity(lin.value, u)} a large "
-                       f"disturbance triggers hunting; below {_quantity(non.value, u)} every "
-                       f"disturbance dies out; above {_quantity(lin.value, u)} even a small "
-                       "one grows into hunting")
+                       f"disturbance triggers hunting; below {_quantity(non.value, u)} this "
+                       "branch has no hunting cycle (disturbances die out); above "
+                       f"{_quantity(lin.value, u)} even a small one grows into hunting")
         else:
             out.append(f"nonlinear critical speed = linear critical speed "
                        f"{_quantity(non.value, u)} (supercritical Hopf: no hunting below it)")
