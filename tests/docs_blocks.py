@@ -32,7 +32,7 @@ DEFAULT_TIMEOUT = 900.0  # seconds per command
 # --------------------------------------------------------------------------------------------
 # numbers
 
-_NUM = r"[-+\u2212]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
+_NUM = r"[-+\u2212]?(?:\d+(?:\.\d+)?|\.\d+)(?:[eE][-+]?\d+)?"
 NUM_RE = re.compile(r"(?<![\w.])" + _NUM)
 ELLIPSIS = "\u2026"      # … : any text within a line (or any value in JSON)
 ELISION_LINE = {"...", ELLIPSIS}
@@ -322,18 +322,21 @@ def compare_json(exp, act, rtol, atol, ignore=(), path=""):
     if isinstance(exp, list):
         if not isinstance(act, list):
             return [f"{where}: shown a list, real {_short(act)}"]
-        placed = _place_list(exp, act, rtol, atol, ignore, path)
-        if placed is None:
-            shown = [e for e in exp if not (isinstance(e, str) and e == ELL)]
-            if ELL not in exp and len(exp) != len(act):
-                return [f"{where}: {len(exp)} items shown, {len(act)} in the real output"]
-            # report item by item against the best guess (in order)
-            problems = []
-            for j, e in enumerate(shown):
-                if j < len(act):
-                    problems += compare_json(e, act[j], rtol, atol, ignore, _path(path, j))
-            return problems or [f"{where}: the shown items are not found in order"]
-        return []
+        if _place_list(exp, act, rtol, atol, ignore) is not None:
+            return []
+        if ELL not in exp and len(exp) != len(act):
+            return [f"{where}: {len(exp)} items shown, {len(act)} in the real output"]
+        problems, cursor = [], 0       # each shown item against the real one most like it
+        for e in (e for e in exp if not (isinstance(e, str) and e == ELL)):
+            if cursor >= len(act):
+                problems.append(f"{where}: more items shown than the real output has")
+                break
+            tries = [(len(compare_json(e, act[j], rtol, atol, ignore)), j)
+                     for j in range(cursor, len(act))]
+            j = min(tries)[1] if ELL in exp else cursor
+            problems += compare_json(e, act[j], rtol, atol, ignore, _path(path, j))
+            cursor = j + 1
+        return problems or [f"{where}: the shown items are not found in this order"]
     if isinstance(exp, bool) or exp is None:
         return [] if (exp is act or exp == act and type(exp) is type(act)) else \
             [f"{where}: shown {json.dumps(exp)}, real {_short(act)}"]
@@ -358,7 +361,7 @@ def _short(v) -> str:
     return s if len(s) < 80 else s[:77] + "..."
 
 
-def _place_list(exp, act, rtol, atol, ignore, path):
+def _place_list(exp, act, rtol, atol, ignore):
     """Indices of `act` the shown items of `exp` stand for, or None."""
     segs, cur = [], []
     for e in exp:
@@ -419,7 +422,7 @@ def merge_json(exp, act, rtol, atol, ignore=()):
         if ELL not in exp:
             return [merge_json(exp[j], a, rtol, atol, ignore) if j < len(exp) else a
                     for j, a in enumerate(act)]
-        idx = _place_list(exp, act, rtol, atol, ignore, "")
+        idx = _place_list(exp, act, rtol, atol, ignore)
         if idx is None:   # map the shown items onto the real ones by position from each end
             shown = [j for j, e in enumerate(exp) if not (isinstance(e, str) and e == ELL)]
             first_ell = exp.index(ELL)
@@ -778,7 +781,7 @@ def _shell_block(path, ln, info, indent, body, first, opts) -> Block | None:
                 cmd, start = line[2:], k
                 while cmd.rstrip().endswith("\\") and k + 1 < len(body):
                     k += 1
-                    cmd = cmd.rstrip()[:-1] + " " + body[k].strip()
+                    cmd = cmd.rstrip()[:-1].rstrip() + " " + body[k].strip()
                 cur = Command(cmd.strip(), first + start + 1, [], 0,
                               (first + k + 1, first + k + 1))
                 commands.append(cur)
@@ -802,7 +805,7 @@ def _shell_block(path, ln, info, indent, body, first, opts) -> Block | None:
             line, start = body[k], k
             while line.rstrip().endswith("\\") and k + 1 < len(body):
                 k += 1
-                line = line.rstrip()[:-1] + " " + body[k].strip()
+                line = line.rstrip()[:-1].rstrip() + " " + body[k].strip()
             k += 1
             if not line.strip() or line.lstrip().startswith("#"):
                 continue

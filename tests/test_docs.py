@@ -1,80 +1,97 @@
 """Docs that cannot go stale (issue 12): every `contin` command shown in README.md and docs/*.md
 is run, and every number of its shown output, and every tagged number of the prose, is compared
-with the real output.
+with a real run. The machinery is in tests/docs_blocks.py.
+
+Running
+=======
+
+Command blocks are fenced blocks of type ``console``, ``bash``, ``sh`` or ``shell`` holding at
+least one `contin` command (a line starting with ``contin``, after optional ``NAME=value``
+assignments); other fenced blocks (python, plain synopses) are not run. The blocks of a page run
+in page order in one temporary folder per page, each command through ``bash -c`` with:
+
+* the `contin` console script of this interpreter first on PATH (``python -m contin`` does not
+  exist; ``python -m contin.cli`` is the fallback when no script is installed);
+* ``CONTIN_CACHE_DIR``: one shared compilation cache ($CONTIN_CACHE_DIR, else the CLI's default
+  ~/.cache/contin/jax);
+* ``CONTIN_PROGRESS_EVERY`` so large that the plain progress lines of long runs (timing-dependent;
+  a terminal shows a bar that vanishes instead) stay out of the output.
+
+A command that names no file of its page's folder (other than its ``-o``) runs once per session:
+where it appears again, on any page, its output and the files it wrote are reused.
 
 The block format
 ================
 
-Command blocks are fenced blocks of type ``console``, ``bash``, ``sh`` or ``shell`` holding at
-least one `contin` command (a line starting with ``contin``, after optional ``NAME=value``
-assignments); other fenced blocks (python, plain synopses) are not run. Blocks of a page run in
-page order, in one temporary folder per page, through ``bash -c`` with the `contin` console script
-of this interpreter first on PATH, ``CONTIN_CACHE_DIR`` set to one shared compilation cache
-($CONTIN_CACHE_DIR, else the CLI's default ~/.cache/contin/jax) and ``CONTIN_PROGRESS_EVERY``
-so large that the plain progress lines of long runs (timing-dependent; a terminal shows a bar
-that vanishes instead) stay out of the output. A command that names no file of its page's
-folder runs once per session: where it appears again (on any page), its output and the files
-it wrote are reused.
-
 * ``console`` block: a line ``$ COMMAND`` is a command (a trailing ``\\`` continues it on the next
-  line); the lines up to the next ``$`` are its shown output: stdout and stderr as they come.
-  A last line ``[exit N]`` is the expected exit status (default 0). No lines: the output is not
+  line); the lines up to the next ``$`` are its shown output, stdout and stderr as they come. A
+  last line ``[exit N]`` is the expected exit status (default 0). No lines: the output is not
   shown and not compared (the exit status still is).
 * ``bash`` block: each line (``\\`` continues) is a command with no shown output; it must exit 0,
-  or the block's ``exit=N``. A ``#`` comment after a command is not compared (tag a number in it
-  as prose, below, to check it). Lines that are not `contin` commands (pip, python) are not run.
+  or the block's ``exit=N``. A ``#`` comment after a command is not compared unless a number in it
+  is tagged (``docs-number`` with ``text=``, below). Lines that are not `contin` commands (pip,
+  python) are not run.
 
-Shown output is compared line by line with the real output:
+Shown text is compared line by line with the real output:
 
-* the text must match, numbers aside: runs of spaces, and of the box rules ``━ ─ ═`` of rich
-  tables, match any length (so columns may widen); every number (``-1.2e+06``, ``340.5``; not
-  the digits of words like ``H1``, ``y_w1``, ``eq.h5``) is compared within ``rtol``/``atol``
-  (default 1e-6 and 1e-12): |real - shown| <= atol + rtol max(|shown|, |real|). A line's numbers
-  must be as many as the real line's.
-* a line ``...`` alone leaves out any number of lines (none included); without one at the start
+* the text must match, numbers aside: runs of spaces, and of the rules ``━ ─ ═`` of rich tables,
+  match any length (columns may widen). Every number (``-1.2e+06``, ``340.5``; not the digits of
+  words such as ``H1``, ``y_w1``, ``eq.h5``) is compared within ``rtol``/``atol`` (default 1e-6
+  and 1e-12): |real - shown| <= atol + rtol max(|shown|, |real|). A line must have as many
+  numbers as the real one; when the text or the count differs the failure shows a diff.
+* a line ``...`` alone stands for any number of lines (none included); without one at the start
   (end), the shown output starts (ends) where the real one does.
 * a line ending in ``...`` is cut: it matches a real line that starts like it.
-* ``…`` (U+2026) in a line matches any text, whose numbers are not compared: for what
-  legitimately varies (timings, paths, PIDs, dates).
+* ``…`` (U+2026) matches any text within a line, whose numbers are not compared: for what
+  legitimately varies (timings, paths, PIDs, dates, hashes).
 
-Shown output that starts with ``{`` or ``[`` and parses as JSON (with elisions) is compared
-structurally with the JSON on stdout, whatever its layout: ``...`` (or ``…``) as a member of an
-object leaves out the other members (without it, the keys must be the same); as an item of a
-list, leaves out items there (``[...]``: any list; ``[a, ...]``: starts with a); as a value,
-any value. Numbers within the tolerances, strings as a line above, true/false/null exactly.
+Shown output that starts with ``{`` or ``[`` and parses as JSON with elisions is compared
+structurally with the JSON the command prints on stdout, whatever the layout: ``...`` (or ``…``)
+as a member of an object leaves out the other members (without one the keys must be the same); as
+an item of a list it stands for any number of items there (``[...]``: any list; ``[a, ...]``:
+starts with a; ``[..., a, ...]``: contains a); as a value (``"units": ...``), any value. Numbers
+within the tolerances, strings as a line of text above, true/false/null exactly.
 
-Markup (HTML comments, invisible on the rendered page):
+Markup (HTML comments, invisible on the rendered page)
+======================================================
 
-* ``<!-- docs-test: page rtol=1e-6 atol=1e-12 [slow] -->`` anywhere: the page's tolerances
-  (and ``slow``: every block of the page is slow unless it says ``fast`` or ``long``).
+* ``<!-- docs-test: page rtol=1e-6 atol=1e-12 slow -->`` anywhere: the page's tolerances, and
+  with ``slow`` every block of the page is slow unless it says ``fast`` (or ``long``).
 * ``<!-- docs-test: KEY=VALUE ... -->`` before a fenced block applies to it: ``rtol=``,
-  ``atol=``; ``ignore=key1,key2`` (JSON keys not compared); ``exit=N`` (bash blocks);
-  ``slow`` (a minute or more: run by ``-m slow``, as CI does after the default run);
-  ``long="why"`` (more than CI affords: ``-m long``); ``skip="why"``; ``timeout=SECONDS``
-  (per command, default 900); ``setup="shell command"`` (run in the page's folder first).
-* ``<!-- docs-file: NAME -->`` before a fenced block (e.g. a python problem file): the block
-  is written to NAME in the page's folder. ``<!-- docs-file: NAME`` + lines + ``-->``: a file
-  the page does not show.
+  ``atol=``; ``ignore=key1,key2`` (JSON keys whose values are not compared); ``exit=N`` (bash
+  blocks); ``slow`` (run by ``-m slow``, as CI does after the default run); ``long="why"`` (more
+  than CI affords: ``-m long``); ``fast``; ``skip="why"``; ``timeout=SECONDS`` (per command,
+  default 900); ``setup="shell command"`` (run first in the page's folder, its output unchecked).
+* ``<!-- docs-file: NAME -->`` before a fenced block (a python problem file): the block is written
+  to NAME in the page's folder; ``<!-- docs-file: NAME`` + lines + ``-->``: a file the page does
+  not show.
 * ``<!-- docs-number: cmd="contin ... --json" field="special_points[label=H1].params.v" -->``
   directly before a number of the prose: the number must be that JSON field of the command's
-  output rounded to the digits shown (``rtol=``/``atol=`` instead: within those; ``scale=1e3``
-  multiplies the field first, e.g. m to mm; ``abs`` takes its absolute value). ``field`` is a
-  path of keys, ``[index]`` and ``[key=value]`` (the first item whose key is value).
-  ``<!-- docs-cmd: name=eq cmd="contin ..." [slow|long=why] -->`` names a command for
-  ``cmd=eq``. These commands run in a folder of their own, once per session.
+  output rounded to the digits shown (with ``rtol=``/``atol=``: within those instead; ``scale=1e3``
+  multiplies the field first, m to mm; ``abs`` takes its absolute value). ``field`` is a path of
+  keys, ``[index]`` (``[-1]``: the last) and ``[key=value]`` (the first item whose key is value).
+  With ``text="r = 1"`` the tag goes before a fenced block and checks the number in that text in
+  a ``#`` comment of the block. ``<!-- docs-cmd: name=eq cmd="contin ..." [slow|long="why"] -->``
+  anywhere on the page names a command for ``cmd=eq``. These commands run in the page's folder
+  after the blocks whose files they read; their JSON is that of the last command of the line.
 
 Items: one per command block (``PAGE:LINE command``) and one per prose command
-(``PAGE numbers: command``), marked ``slow`` or ``long`` as tagged. A block run alone first runs
-the blocks before it on its page (without checking them), for the files they write.
+(``PAGE numbers: NAME``), marked ``slow`` or ``long`` as tagged. A block (or prose command) run
+without the earlier blocks of its page first runs, unchecked, those that write the files it
+reads (``-o FILE``, ``-o PREFIX`` for ``PREFIX_*``; read: ``FILE.h5`` and ``FILE.h5:LABEL``
+arguments).
 
-Update mode (never run by the test):
+Update mode (never run by the test)
+===================================
 
     python tests/test_docs.py --update [PAGE ...] [--long] [--prose]
 
 reruns the pages' blocks (all pages by default; ``long`` blocks only with ``--long``) and
-rewrites each shown output from the real run, keeping its elisions and cut lines (only lines
-whose text or numbers disagree change); ``--prose`` also rewrites tagged prose numbers to the
-digits shown. Review the result with ``git diff``.
+rewrites the shown output of each command whose run disagrees with it: where the text still
+matches, only the lines whose numbers disagree (elisions and cut lines kept); where it does not,
+the whole real output (trim it by hand); JSON keeps its layout and elisions unless its keys
+changed. A command whose exit status differs from the page's is not rewritten. ``--prose`` also
+rewrites tagged prose numbers, to the digits shown. Review the result with ``git diff``.
 """
 
 from __future__ import annotations
@@ -192,6 +209,10 @@ if pytest is not None:
                                    '"special_points": [...]}')
         assert db.compare_json(bad, real, 1e-9, 0) == ["n_points: shown 33, real 32 "
                                                        "(rtol=1e-09, atol=0)"]
+        wrong = db.parse_elided_json('{"special_points": [..., {"label": "H1", "params": '
+                                     '{"v": 340.6, ...}}, ...], ...}')
+        assert db.compare_json(wrong, real, 1e-6, 0) == [
+            "special_points[1].params.v: shown 340.6, real 340.5454763763478 (rtol=1e-06, atol=0)"]
         assert db.compare_json(db.parse_elided_json('{"kind": "equilibria"}'), real, 0, 0)
         assert db.compare_json(db.parse_elided_json('{"special_points": [{"label": "H1", ...},'
                                                     ' ...], ...}'), real, 0, 0)
@@ -208,6 +229,45 @@ if pytest is not None:
         """Update mode rewrites only the shown lines that disagree, keeping `...`."""
         real = ["title", ROW.replace("0.226597", "0.3"), "branch written to eq.h5"]
         assert db.updated_text(["...", ROW, "..."], real, 1e-6, 0) == ["...", real[1], "..."]
+
+    PAGE = """<!-- docs-test: page rtol=1e-3 -->
+<!-- docs-cmd: name=eq cmd="contin eq lorenz --param r --stop 30 --json" slow -->
+Lorenz at r = <!-- docs-number: cmd=eq field="special_points[label=BP1].params.r" -->1.
+
+```console
+$ contin eq lorenz --param r --stop 30 \\
+    -o o.h5 -q
+...
+$ contin eq nosuch -p v --stop 1
+contin: unknown problem 'nosuch'…
+[exit 2]
+```
+
+<!-- docs-test: long="an hour" -->
+```bash
+contin plot o.h5 -o o.png   # the figure
+pip install .
+```
+"""
+
+    def test_a_page_is_parsed_into_blocks_numbers_and_needs(tmp_path):
+        """Console and bash blocks, continuation lines, exit statuses, markers, tagged numbers
+        and the blocks a block needs (by the files it reads) come out of a page."""
+        page = db.parse_page("x.md", PAGE)
+        assert page.opts == {"rtol": "1e-3"}
+        first, second = page.blocks
+        assert [c.cmd for c in first.commands] == ["contin eq lorenz --param r --stop 30 -o o.h5 -q",
+                                                  "contin eq nosuch -p v --stop 1"]
+        assert [c.exit for c in first.commands] == [0, 2] and first.marker is None
+        assert second.marker == "long" and second.not_run == ["pip install ."]
+        assert first.tol(page.opts) == (1e-3, db.DEFAULT_ATOL)
+        (n,) = page.numbers
+        assert n.text == "1" and n.cmd.startswith("contin eq lorenz") and "slow" in n.opts
+        run = db.PageRun(page, db.Session(tmp_path))
+        assert run.needs(1) == [0] and run.needs(0) == []
+        assert db.Session.pure("contin eq lorenz --param r --stop 30 -o o.h5", tmp_path)
+        (run.folder / "o.h5").write_text("")
+        assert not db.Session.pure("contin plot o.h5 -o o.png", run.folder)
 
     def test_prose_numbers_are_rounded_values():
         """A prose number must be the real value rounded to its digits."""
