@@ -83,7 +83,7 @@ def possible_columns(kind: str, varying, state_names) -> list[str]:
     cols = ["label", "type", "stable"] + varying + list(state_names)
     if kind == "cycles":
         cols += ["period", "frequency", "multipliers"] + [f"amplitude:{s}" for s in state_names]
-    cols += [k for k in DATA_COLUMNS if k not in cols] + ["re_c1"] * ("re_c1" not in cols)
+    cols += [k for k in DATA_COLUMNS if k not in cols]
     return cols
 
 

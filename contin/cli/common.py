@@ -251,17 +251,6 @@ def _check_out(out, extensions=(".h5",), option="-o"):
     return check_output(out, extensions, option=option) if out else None
 
 
-def _hopf_rows(branch):
-    rows = []
-    for sp in branch.special("H"):
-        d = sp.data
-        rows.append({"label": sp.label, branch.param: sp.params[branch.param],
-                     "omega": d.get("omega"), "frequency_hz": d.get("frequency_hz"),
-                     "l1": d.get("l1"), "re_c1": None if d.get("c1") is None else d["c1"][0],
-                     "type": d.get("hopf_type"), "converged": sp.converged})
-    return rows
-
-
 def _console():
     from rich.console import Console
 
@@ -274,7 +263,7 @@ def _summary(branch, file, columns=None, quiet=False):
     points' reasons and where the branch was written."""
     from rich.table import Table
 
-    from ..tables import notes, table
+    from ..tables import fmt, notes, table
 
     console = _console()
     headers, rows = table(branch, columns)
@@ -286,7 +275,7 @@ def _summary(branch, file, columns=None, quiet=False):
     for h, num in zip(headers, numeric):
         t.add_column(h, justify="right" if num else "left")
     for r in rows:
-        t.add_row(*[fmt_cell(v) for v in r])
+        t.add_row(*[fmt(v) for v in r])
     console.print(t)
     console.print(f"status {branch.status}: {branch.message}", soft_wrap=True)
     if not quiet:
@@ -295,12 +284,6 @@ def _summary(branch, file, columns=None, quiet=False):
                 console.print(line, soft_wrap=True)
         if file:
             console.print(f"branch written to {file}")
-
-
-def fmt_cell(v) -> str:
-    from ..tables import fmt
-
-    return fmt(v)
 
 
 def _finish(branch, as_json, columns=None, quiet=False):
