@@ -14,7 +14,7 @@ from ._problems_path import register as _register_problems
 
 _register_problems()
 
-__version__ = "0.1.0"
+from ._version import __version__
 
 from .branch import Branch, SpecialPoint, load
 from .codim2 import fold_curve, hopf_curve, lpc_curve

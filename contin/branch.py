@@ -22,7 +22,7 @@ FORMAT_VERSION = 2
 
 
 def _version() -> str:
-    from . import __version__
+    from ._version import __version__
 
     return __version__
 

@@ -476,7 +476,7 @@ def save_scan(res: ScanResult, path: str) -> str:
     """Write ``res`` to HDF5 atomically (:func:`contin.io.atomic_h5`)."""
     import h5py
 
-    from . import __version__
+    from ._version import __version__
 
     st = h5py.string_dtype()
 

@@ -868,7 +868,7 @@ def problem_identity(problem: Problem) -> str:
 
 
 def _common_attrs(h, kind: str, version: int, problem: Problem) -> None:
-    from . import __version__
+    from ._version import __version__
 
     h.attrs["contin_version"] = __version__
     h.attrs["kind"] = kind

@@ -20,7 +20,7 @@ app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_
 
 def _version_callback(value: bool):
     if value:
-        from .. import __version__
+        from .._version import __version__
 
         print(f"contin {__version__}")
         raise typer.Exit(0)
