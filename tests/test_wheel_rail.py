@@ -7,13 +7,12 @@ import pytest
 
 import contin  # noqa: F401  (float64)
 import jax
-import jax.numpy as jnp
 
 from contin.errors import InputError
 from contin.problems.wheel_rail import (COLUMNS, ContactTable, compute_table, default_table,
                                         equivalent_conicity, kalker_coefficients, semi_axes)
-from contin.problems.wheel_rail import hertz, kalker
-from contin.problems.wheel_rail.geometry import DEFAULT_CSV
+from contin.problems.wheel_rail import kalker
+from contin.problems.wheel_rail.table import DEFAULT_CSV
 
 E, NU, N = 2.1e11, 0.3, 55860.0
 ESTAR = E / (2 * (1 - NU ** 2))
@@ -121,7 +120,8 @@ def test_wide_gauge_table_of_the_bogie():
     """The bogie's table (gauge 1440.7 mm) regenerates, and its flange contact starts at the
     seed's flange clearance, 9.1 mm: the contact angle jumps onto the flank (> 1 rad) between
     9.0 and 9.25 mm, not before."""
-    from contin.problems.wheel_rail.geometry import WIDE_CSV, WIDE_GAUGE
+    from contin.problems.wheel_rail.geometry import WIDE_GAUGE
+    from contin.problems.wheel_rail.table import WIDE_CSV
 
     shipped = ContactTable.from_csv(WIDE_CSV).raw
     idx = np.array([0, 48, 59, 84, 85, 96])              # -12, 0, 2.75, 9, 9.25, 12 mm

@@ -10,8 +10,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 import contin  # noqa: E402,F401
-from contin.problems.wheel_rail.geometry import WIDE_CSV, WIDE_GAUGE  # noqa: E402
-from contin.problems.wheel_rail.table import ContactTable, default_table  # noqa: E402
+from contin.problems.wheel_rail.geometry import WIDE_GAUGE  # noqa: E402
+from contin.problems.wheel_rail.table import WIDE_CSV, ContactTable, default_table  # noqa: E402
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 

@@ -1,5 +1,6 @@
-"""``python -m contin.problems.wheel_rail --write`` regenerates s1002_uic60.csv."""
+"""``python -m contin.problems.wheel_rail --write`` regenerates s1002_uic60.csv (``--wide``: the
+bogie's s1002_uic60_wide.csv); the command is :func:`.build.main`."""
 
-from .geometry import main
+from .build import main
 
 main()

@@ -20,14 +20,15 @@ seed's force transformation); wheel and rail profile curvatures at the contact p
 convex positive). Right-wheel quantities are obtained by mirroring (y, phi) -> (-y, -phi), so the
 table is exactly symmetric.
 
-Run ``python -m contin.problems.wheel_rail.geometry --write`` to regenerate ``s1002_uic60.csv``.
+This module is the geometry alone (no Hertz, Kalker or files): :mod:`.build` turns it into the
+contact table, :mod:`.table` stores and evaluates that table. ``python -m
+contin.problems.wheel_rail.geometry --write`` still regenerates ``s1002_uic60.csv`` (it runs
+:func:`.build.main`, like ``python -m contin.problems.wheel_rail``).
 """
 
 from __future__ import annotations
 
-import argparse
 import contextlib
-import os
 from dataclasses import dataclass
 
 import numpy as np
@@ -36,6 +37,9 @@ from scipy.optimize import brentq
 from .profiles import S1002_TAPING_FROM_FLANGE_BACK, THETA3, s1002, uic60_point, uic60_flank_point
 
 GAUGE = 1.435                  #: track gauge (m)
+#: the bogie's track: the gauge widened so that the flange touches at |y| = 9.1 mm (the seed's
+#: flange clearance; ``problems/wang_bogie.py``, table ``s1002_uic60_wide.csv``)
+WIDE_GAUGE = 1.4407
 GAUGE_DEPTH = 0.014            #: gauge measured this far below the top of rail (m)
 CANT = np.arctan(1 / 40)       #: rail inclination (rad)
 FLANGE_BACK = 1.360            #: flange-back spacing (m)
@@ -228,59 +232,7 @@ def equivalent_conicity(y, dr, amplitude):
     return lam if np.ndim(amplitude) else float(lam[0])
 
 
-def compute_table(y=None, normal_load=55860.0, nu=0.3, E=2.1e11, gauge=GAUGE):
-    """Full contact table (geometry + Hertz + Kalker) as a dict of column arrays (SI units);
-    ``gauge``: the track gauge (m)."""
-    from .hertz import curvature_sums, semi_axes
-    from .kalker import kalker_coefficients
+if __name__ == "__main__":  # the documented ``python -m ...wheel_rail.geometry --write``
+    from .build import main
 
-    if y is None:
-        y = default_grid()
-    with track_gauge(gauge):
-        g = contact_geometry(y)
-    out = {k: g[k] for k in ("y", "r_L", "r_R", "delta_L", "delta_R", "phi_w")}
-    for side in ("L", "R"):
-        A, B = curvature_sums(g[f"r_{side}"], g[f"delta_{side}"], g[f"kw_{side}"],
-                              g[f"kr_{side}"])
-        a, b = semi_axes(A, B, normal_load, E=E, nu=nu)
-        c = kalker_coefficients(a / b, nu=nu)
-        out[f"a_{side}"], out[f"b_{side}"] = a, b
-        for k in ("C11", "C22", "C23", "C33"):
-            out[f"{k}_{side}"] = c[k]
-    return out
-
-
-def default_grid():
-    """y from -12 mm to +12 mm in 0.25 mm steps (m)."""
-    return np.round(np.arange(-48, 49) * 0.25e-3, 12)
-
-
-DEFAULT_CSV = os.path.join(os.path.dirname(os.path.abspath(__file__)), "s1002_uic60.csv")
-#: the bogie's table: the gauge widened so that the flange touches at |y| = 9.1 mm (the seed's
-#: flange clearance; ``problems/wang_bogie.py``)
-WIDE_GAUGE = 1.4407
-WIDE_CSV = os.path.join(os.path.dirname(os.path.abspath(__file__)), "s1002_uic60_wide.csv")
-
-
-def main(argv=None):
-    p = argparse.ArgumentParser(description="Regenerate the S1002/UIC60 contact table.")
-    p.add_argument("--write", action="store_true", help=f"write {DEFAULT_CSV}")
-    p.add_argument("--out", default=None)
-    p.add_argument("--gauge", type=float, default=GAUGE, help="track gauge (m)")
-    p.add_argument("--wide", action="store_true",
-                   help=f"the bogie's table: gauge {WIDE_GAUGE} m, written to {WIDE_CSV}")
-    args = p.parse_args(argv)
-    from .table import ContactTable
-
-    gauge = WIDE_GAUGE if args.wide else args.gauge
-    args.out = args.out or (WIDE_CSV if args.wide else DEFAULT_CSV)
-    tab = ContactTable.from_arrays(compute_table(gauge=gauge))
-    if args.write:
-        tab.to_csv(args.out)
-        print(f"wrote {args.out} ({len(tab.raw['y'])} rows)")
-    lam = equivalent_conicity(tab.raw["y"], tab.raw["r_L"] - tab.raw["r_R"], 0.003)
-    print(f"equivalent conicity at 3 mm amplitude: {lam:.4f}")
-
-
-if __name__ == "__main__":
     main()

@@ -20,6 +20,10 @@ evaluated at the table's own nodes): jumps become erf-like ramps of width ~2 sig
 and the symmetry of a symmetric table are preserved, and the interpolating quintic through the
 smoothed samples no longer overshoots once sigma is a few grid steps. ``raw`` keeps the
 unsmoothed columns.
+
+The shipped tables are this package's data and their paths live here (:data:`DEFAULT_CSV`,
+:data:`WIDE_CSV`); :mod:`.build` computes them. This module reads and evaluates tables only: it
+imports nothing of the geometry.
 """
 
 from __future__ import annotations
@@ -36,6 +40,12 @@ COLUMNS = ("y", "r_L", "r_R", "delta_L", "delta_R", "phi_w", "a_L", "a_R", "b_L"
            "C11_L", "C11_R", "C22_L", "C22_R", "C23_L", "C23_R", "C33_L", "C33_R")
 VALUE_COLUMNS = COLUMNS[1:]
 MIN_ROWS = 8
+
+_HERE = os.path.dirname(os.path.abspath(__file__))
+#: the shipped table: S1002 on UIC60 1:40, gauge 1435 mm (``geometry.GAUGE``)
+DEFAULT_CSV = os.path.join(_HERE, "s1002_uic60.csv")
+#: the bogie's table: the gauge widened to ``geometry.WIDE_GAUGE`` (flange contact at 9.1 mm)
+WIDE_CSV = os.path.join(_HERE, "s1002_uic60_wide.csv")
 
 
 def _local_linear_smooth(y, v, sigma):
@@ -219,8 +229,6 @@ class ContactTable:
 
 
 def default_table(*, smooth=None, require_range=None):
-    """The shipped S1002/UIC60 1:40 table (``s1002_uic60.csv``, computed by
-    ``python -m contin.problems.wheel_rail.geometry --write``)."""
-    from .geometry import DEFAULT_CSV
-
+    """The shipped S1002/UIC60 1:40 table (:data:`DEFAULT_CSV`, computed by
+    ``python -m contin.problems.wheel_rail --write``)."""
     return ContactTable.from_csv(DEFAULT_CSV, smooth=smooth, require_range=require_range)
