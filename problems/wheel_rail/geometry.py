@@ -22,8 +22,8 @@ table is exactly symmetric.
 
 This module is the geometry alone (no Hertz, Kalker or files): :mod:`.build` turns it into the
 contact table, :mod:`.table` stores and evaluates that table. ``python -m
-contin.problems.wheel_rail.geometry --write`` still regenerates ``s1002_uic60.csv`` (it runs
-:func:`.build.main`, like ``python -m contin.problems.wheel_rail``).
+contin.problems.wheel_rail.geometry --write`` still regenerates ``s1002_uic60.csv``: it runs the
+package's command, ``python -m contin.problems.wheel_rail`` (:func:`.build.main`).
 """
 
 from __future__ import annotations
@@ -232,7 +232,7 @@ def equivalent_conicity(y, dr, amplitude):
     return lam if np.ndim(amplitude) else float(lam[0])
 
 
-if __name__ == "__main__":  # the documented ``python -m ...wheel_rail.geometry --write``
-    from .build import main
+if __name__ == "__main__":  # ``python -m ...wheel_rail.geometry --write``, as the docs give it:
+    import runpy               # run the package's command (build.main), importing nothing above
 
-    main()
+    runpy.run_module("contin.problems.wheel_rail", run_name="__main__", alter_sys=True)
