@@ -2,6 +2,9 @@
 a scan (the seed's Figures 4 and 7), and sweep diagrams — amplitude, Poincaré section points and
 impact velocities against the parameter (Figures 5, 8, 12, 14) — with the continuation branches
 of the same problem overlaid (stable solid, unstable dashed).
+
+The maps take the parameter-plane drawing of :mod:`contin.plot_plane` (:func:`overlay`), the
+sweep diagrams the branch style of :mod:`contin.plot_common`; neither imports this module.
 """
 
 from __future__ import annotations
@@ -9,6 +12,10 @@ from __future__ import annotations
 import numpy as np
 
 from .errors import InputError
+from .plot_common import (branch_name, check_figure, draw_branch, pyplot, save_and_close,
+                          units_of)
+from .plot_plane import overlay, plane_axes
+from .units import label as unit_label
 
 #: fixed colours of the classes that are not a periodic pattern (SHM red as in the seed's Fig. 4)
 FIXED = {"SHM": "#d62728", "unidentified": "0.6", "failed": "k", "pending": "w"}
@@ -93,8 +100,6 @@ def file_units(identity, declared=None, branches=()) -> dict:
     the overlaid branches, else a built-in problem's own (nothing else is ever loaded)."""
     if declared:
         return dict(declared)
-    from .plot import units_of
-
     got = units_of(branches)
     if got:
         return got
@@ -138,18 +143,13 @@ def plot_scan(res, path: str | None = None, maps: str = "both", title: str | Non
     one-parameter branches as labelled markers at their parameter values.  ``x``/``y``: the
     scan's parameters, to choose which goes across (default the scan's own).  Returns the
     figure."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
     from matplotlib.colors import ListedColormap
     from matplotlib.patches import Patch
 
-    from .plot import overlay
-
     if maps not in ("patterns", "impacts", "both"):
         raise InputError(f"maps must be 'patterns', 'impacts' or 'both', got {maps!r}")
-    _check_figure(path)
+    check_figure(path)
     swap = _map_axes(res, x, y)
     px, py = (res.y_param, res.x_param) if swap else (res.x_param, res.y_param)
     vx, vy = (res.y_values, res.x_values) if swap else (res.x_values, res.y_values)
@@ -161,8 +161,6 @@ def plot_scan(res, path: str | None = None, maps: str = "both", title: str | Non
     units = file_units(res.problem_identity, getattr(res, "units", None)
                        or res.definition.get("units"), branches)
     if branches:  # every curve in the scan's plane: checked before anything is drawn
-        from .plot import plane_axes
-
         if any(b.kind.endswith("_curve") for b in branches):
             plane_axes([b for b in branches if b.kind.endswith("_curve")], px, py)
 
@@ -179,7 +177,7 @@ def plot_scan(res, path: str | None = None, maps: str = "both", title: str | Non
                                                       4.6 * n_rows),
                              squeeze=False, constrained_layout=True)
     xe, ye = _edges(vx), _edges(vy)
-    xl, yl = _label(px, units), _label(py, units)
+    xl, yl = unit_label(px, units), unit_label(py, units)
     row = 0
     legend_kw = dict(fontsize=7, frameon=False, title="continuation", title_fontsize=7)
     first_map = True
@@ -202,7 +200,7 @@ def plot_scan(res, path: str | None = None, maps: str = "both", title: str | Non
                                     fontsize=7, loc="upper left", bbox_to_anchor=(1.0, 1.0),
                                     frameon=False, title="motion", title_fontsize=7))
             if branches:  # the legend beside the first map, under the classes
-                _overlay_map(ax, overlay, branches, px, py, (xe[0], xe[-1]), (ye[0], ye[-1]),
+                _overlay_map(ax, branches, px, py, (xe[0], xe[-1]), (ye[0], ye[-1]),
                              dict(legend_kw, loc="lower left", bbox_to_anchor=(1.0, 0.0))
                              if first_map else None)
                 first_map = False
@@ -235,7 +233,7 @@ def plot_scan(res, path: str | None = None, maps: str = "both", title: str | Non
             if branches:  # the contours span the cell centres
                 lims = ((vx[0], vx[-1]), (vy[0], vy[-1])) if vx.size > 1 and vy.size > 1 else (
                     (xe[0], xe[-1]), (ye[0], ye[-1]))
-                _overlay_map(ax, overlay, branches, px, py, *lims,
+                _overlay_map(ax, branches, px, py, *lims,
                              dict(legend_kw, loc="upper center", bbox_to_anchor=(0.5, -0.14),
                                   ncol=3) if first_map else None)
                 first_map = False
@@ -246,46 +244,16 @@ def plot_scan(res, path: str | None = None, maps: str = "both", title: str | Non
                  + (f" ({res.definition['direction']})" if res.definition["mode"] == "rows"
                     else "")
                  + (", continuation overlaid" if branches else ""))
-    if path:
-        save_figure(fig, path)
-        plt.close(fig)
+    save_and_close(fig, path)
     return fig
 
 
-def _label(name, units) -> str:
-    from .units import label
-
-    return label(name, units)
-
-
-def _overlay_map(ax, overlay, branches, px, py, xlim, ylim, legend_kw) -> None:
+def _overlay_map(ax, branches, px, py, xlim, ylim, legend_kw) -> None:
     """The branches drawn on a map (with their legend where ``legend_kw``), the map's extent
     kept: a curve may run beyond it."""
     overlay(ax, branches, px, py, legend=legend_kw is not None, **(legend_kw or {}))
     ax.set_xlim(*xlim)
     ax.set_ylim(*ylim)
-
-
-def _check_figure(path) -> None:
-    """Before drawing: a figure can be written at ``path`` (folder, extension)."""
-    if path:
-        from .io import FIGURE_EXTENSIONS, check_output
-
-        check_output(path, FIGURE_EXTENSIONS, what="figure")
-
-
-def save_figure(fig, path: str, dpi: int = 130) -> str:
-    """Write ``fig`` to ``path`` (``.png``, ``.pdf`` or ``.svg``; the folder checked first)
-    atomically: a temporary file renamed over ``path``, so an interrupted or failed drawing
-    never leaves half a figure."""
-    import os
-
-    from .io import FIGURE_EXTENSIONS, atomic_path, check_output
-
-    check_output(path, FIGURE_EXTENSIONS, what="figure")
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=dpi, format=os.path.splitext(path)[1][1:].lower())
-    return path
 
 
 def _branch_curve(branch, i: int):
@@ -326,14 +294,8 @@ def plot_sweep(data: dict, branches=(), path: str | None = None, state: str | No
     for ``y``); then one panel per impact surface with the impact velocities
     (blue: positive side, red: negative side).  Sweeps up in black, down in magenta.  ``x``
     (checked): the swept parameter; ``measure``: ``amplitude`` only (what a sweep records)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from .plot import _draw, branch_name
-
-    _check_figure(path)
+    plt = pyplot()
+    check_figure(path)
     names = data["state_names"]
     if x is not None and x != data["param"]:
         raise InputError(f"--x {x!r}: a sweep diagram's horizontal axis is the swept parameter "
@@ -377,12 +339,12 @@ def plot_sweep(data: dict, branches=(), path: str | None = None, state: str | No
             draw_impacts(ax, r, s, RETURN_SIDE_COLORS if two else SIDE_COLORS)
     for b in branches:
         col = "tab:green" if b.kind == "equilibria" else "tab:purple"
-        _draw(axes[0], np.asarray(b.values), _branch_curve(b, i), np.asarray(b.stable), col,
+        draw_branch(axes[0], np.asarray(b.values), _branch_curve(b, i), np.asarray(b.stable), col,
               label=f"continuation, {branch_name(b)}")
     su = units.get(state)
     axes[0].set_ylabel(f"amplitude max |{state}|" + (f" ({su})" if su else ""))
     axes[0].legend(fontsize=7, loc="best")
-    axes[1].set_ylabel(f"{_label(names[js], units)}\non the section"
+    axes[1].set_ylabel(f"{unit_label(names[js], units)}\non the section"
                        + (f" ({state} = 0)" if js != i else ""))
     for ax, s in zip(axes[2:], surfs):
         ax.set_ylabel(f"impact velocity\n{s}")
@@ -390,10 +352,8 @@ def plot_sweep(data: dict, branches=(), path: str | None = None, state: str | No
     if branches and vals.size and np.ptp(vals) > 0:  # the sweep's range: branches run beyond
         pad = 0.03 * np.ptp(vals)
         axes[-1].set_xlim(vals.min() - pad, vals.max() + pad)
-    axes[-1].set_xlabel(_label(param, units))
+    axes[-1].set_xlabel(unit_label(param, units))
     fig.suptitle(title or f"{data['problem']}: sweep in {param}"
                  + (" (stable continuation solid, unstable dashed)" if branches else ""))
-    if path:
-        save_figure(fig, path)
-        plt.close(fig)
+    save_and_close(fig, path)
     return fig

@@ -270,7 +270,7 @@ def test_sweep_both_ways_flags_coexistence(tmp_path):
 def test_plot_phase_portraits_with_the_wall_lines(tmp_path):
     """`contin plot FILE --phase x,y`: orbits of a cycle branch with the switching surfaces that
     depend on x alone drawn as lines (hopf_deadband: the walls x = ±eta)."""
-    from contin.plot import _surface_lines
+    from contin.plot_points import _surface_lines
     from contin.problem import load_problem
 
     eq, po = tmp_path / "eq.h5", tmp_path / "po.h5"

@@ -170,7 +170,7 @@ def test_cli_hopf_grazing_order_and_simulation_agree(tmp_path, bogie):
     from typer.testing import CliRunner
 
     from contin.cli import app
-    from contin.plot import _point_at
+    from contin.plot_points import _point_at
     from contin.simulate import classify, simulate
 
     runner = CliRunner()
