@@ -279,7 +279,8 @@ def crossover_case(N: int, linear: str, source: str, repeats: int, cap_s: float 
     import jax
     import jax.numpy as jnp
     from contin.continuation import Point, Settings
-    from contin.cycles import CycleCurve, Shooting
+    from contin.curves.cycle import CycleCurve
+    from contin.orbits import Shooting
 
     prob, param, p_h, omega, x_star, q, source = scalable(N, source)
     n = prob.n
@@ -287,7 +288,7 @@ def crossover_case(N: int, linear: str, source: str, repeats: int, cap_s: float 
     T0 = 2 * math.pi / omega
     x0 = x_star + 2 * 0.05 * q.real
     d = q.real / np.linalg.norm(q.real)
-    curve = CycleCurve(prob, param, prob.param_vector(), sh, x0, T0)
+    curve = CycleCurve(prob, prob.param_names.index(param), sh, x0, T0)
     st = Settings()
     tol, mi = jnp.asarray(st.newton_tol), jnp.asarray(st.max_newton_iter)
     correct = curve.fns["correct"]
@@ -514,12 +515,12 @@ def main(argv=None):
                                        - np.sort(np.abs(br.multipliers[:K]), axis=1))))
         # where the time goes: one compiled corrector call and one describe at a mid-branch point
         from contin.continuation import Point, Settings
-        from contin.cycles import CycleCurve
+        from contin.curves.cycle import CycleCurve
 
         i = K // 2
-        curve = CycleCurve(wheel.with_params(v=float(br.values[i])), "v",
-                           wheel.with_params(v=float(br.values[i])).param_vector(),
-                           contin.Shooting(), br.x[max(i - 1, 0)], float(br.period[0]))
+        at = wheel.with_params(v=float(br.values[i]))
+        curve = CycleCurve(at, at.param_names.index("v"), contin.Shooting(),
+                           br.x[max(i - 1, 0)], float(br.period[0]))
         u = np.concatenate([br.x[i], [br.period[i], br.values[i]]])
         t = np.asarray(br.tangent[i], float)
         ud, td = jnp.asarray(u), jnp.asarray(t)

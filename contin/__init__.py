@@ -17,17 +17,18 @@ _register_problems()
 from ._version import __version__
 
 from .branch import Branch, SpecialPoint, load
-from .codim2 import fold_curve, hopf_curve, lpc_curve
 from .continuation import Settings
-from .cycles import Shooting, cycles
-from .equilibria import equilibria
+from .curves import cycles, cycles_from_orbit, equilibria, fold_curve, hopf_curve, lpc_curve
 from .errors import ContinError, InputError, NumericalError
+from .orbits import OrbitMethod, Shooting
 from .problem import Problem, builtin_problems, load_problem
+from .status import Status
 from .workflows import analyze, hopf_type
 
 __all__ = [
-    "Branch", "ContinError", "InputError", "NumericalError", "Problem", "Settings",
-    "Shooting", "SpecialPoint", "analyze", "builtin_problems", "cycles", "equilibria",
+    "Branch", "ContinError", "InputError", "NumericalError", "OrbitMethod", "Problem",
+    "Settings", "Shooting", "SpecialPoint", "Status", "analyze", "builtin_problems", "cycles",
+    "cycles_from_orbit", "equilibria",
     "fold_curve", "hopf_curve", "hopf_type", "lpc_curve", "load", "load_problem",
     "require_x64",
 ]

@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from .errors import InputError
+from .status import status_of
 
 #: 2: the problem's identity (``problem_identity``) replaces ``problem_source`` (trust model)
 FORMAT_VERSION = 2
@@ -117,7 +118,7 @@ class Branch:
                           getattr(problem, "units", None) or {})
         self.varying = list(varying or [param])
         self.settings = dict(settings or {})
-        self.status = status
+        self.status = status_of(status)  # a contin.Status (a str)
         self.message = message
         self.stats = dict(stats or {})
         self.contin_version = version or _version()
@@ -247,7 +248,7 @@ class Branch:
             a["units"] = json.dumps(dict(self.units))
             a["varying"] = json.dumps(self.varying)
             a["settings"] = json.dumps(_jsonable(self.settings))
-            a["status"] = self.status
+            a["status"] = str(self.status)
             a["message"] = self.message
             a["stats"] = json.dumps(_jsonable(self.stats))
             g = f.create_group("points")
@@ -489,7 +490,7 @@ def resumable(resume, kind: str, problem_name: str, param: str, problem=None) ->
         raise InputError(
             f"cannot resume: the file holds a {old.kind} branch of {old.problem_name!r} in "
             f"{old.param!r}, not a {kind} branch of {problem_name!r} in {param!r}")
-    if old.status in ("completed", "bound", "left_window"):
+    if not status_of(old.status).resumable:
         raise InputError(f"nothing to resume: the branch already ended ({old.status}: "
                          f"{old.message})")
     if "u" not in old.arrays and kind != "equilibria":

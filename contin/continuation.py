@@ -2,6 +2,8 @@
 
 The engine knows nothing about equilibria or cycles. A curve supplies
 
+(the :class:`contin.curves.base.Curve` protocol)
+
 * ``residual(u, args)``: a pure JAX function ``R^(N+1) -> R^N``; ``args`` is a pytree of arrays
   (parameter values, indices) that is *traced*, so one compiled corrector serves every parameter
   value, every continued parameter and every tolerance;
@@ -25,13 +27,16 @@ import dataclasses
 import math
 import time
 from dataclasses import dataclass, field
-from typing import Any, Callable, Sequence
+from typing import TYPE_CHECKING, Any, Callable, Sequence
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
 from .errors import InputError
+
+if TYPE_CHECKING:
+    from .curves.base import Curve
 
 #: how often each compiled function was traced (compiled); tests assert a step never recompiles
 trace_counts: collections.Counter = collections.Counter()
@@ -146,11 +151,7 @@ class Hit:
     converged: bool
 
 
-#: every status a run can end with; exit status 0 for the first four, 1 for the numerical
-#: failures, 130/143 (the signal) for ``interrupted`` (design.md contract 5)
-STATUSES = ("completed", "bound", "left_window", "max_steps", "newton_failed", "diverged",
-            "interrupted")
-FAILED = ("newton_failed", "diverged")
+from .status import Status  # noqa: E402
 
 
 @dataclass
@@ -305,16 +306,12 @@ def _locate(correct: Corrector, p0: Point, p1: Point, sigma1: float, test: TestF
     return best, False
 
 
-def _shown(curve, value: float) -> float:
-    """A value of the continued coordinate as the user sees it (e.g. undoing a log scale)."""
-    return curve.shown(value) if hasattr(curve, "shown") else value
-
-
-def run(curve, start: Point, correct: Corrector, settings: Settings, stop: float,
+def run(curve: "Curve", start: Point, correct: Corrector, settings: Settings, stop: float,
         window: tuple[float, float], *, ignore_at_start: Sequence[str] = (),
         on_point: Callable | None = None, first_ds: float | None = None,
         on_hit: Callable | None = None, bounds: tuple = (None, None)) -> Run:
-    """Follow ``curve`` from ``start`` (whose tangent sets the direction) until ``stop``.
+    """Follow ``curve`` (a :class:`contin.curves.base.Curve`) from ``start`` (whose tangent sets
+    the direction) until ``stop``.
 
     ``stop`` is a value of ``u[curve.param_index]``; the branch also ends when it leaves
     ``window`` (a parameter interval; ``bounds`` = (lo, hi) say which of its edges are the
@@ -373,7 +370,7 @@ def run(curve, start: Point, correct: Corrector, settings: Settings, stop: float
                     lres = correct.last_linear_residual
                     message = (
                         f"Newton's method failed at the minimum step ds_min={settings.ds_min:.3g} "
-                        f"near {curve.param_name}={_shown(curve, cur.u[k]):.10g}"
+                        f"near {curve.param_name}={curve.shown(cur.u[k]):.10g}"
                         + (f" (GMRES relative residual {lres:.2e})" if not correct.dense else "")
                         + "; try a smaller --ds-min, a smaller --ds-max (Settings(ds_min=..., "
                         "ds_max=...)), or more Newton iterations (Settings(max_newton_iter=...))"
@@ -382,8 +379,7 @@ def run(curve, start: Point, correct: Corrector, settings: Settings, stop: float
             if status == "newton_failed":
                 break
             new.info = curve.describe(new)
-            if hasattr(curve, "accept"):
-                curve.accept(new)
+            curve.accept(new)
             step = ds
             if new.newton_iterations <= settings.fast_newton_iter:
                 ds = min(ds * settings.grow, settings.ds_max)
@@ -416,7 +412,7 @@ def run(curve, start: Point, correct: Corrector, settings: Settings, stop: float
                 found = [f for f in found if f[0] <= float((pt.u - cur.u) @ cur.t)]
                 finished = True
                 status = "completed"
-                message = f"reached the stop value {curve.param_name}={_shown(curve, stop):.10g}"
+                message = f"reached the stop value {curve.param_name}={curve.shown(stop):.10g}"
             elif not (window[0] <= new.u[k] <= window[1]):
                 # end exactly on the window's edge; special points beyond it are dropped
                 edge = window[0] if new.u[k] < window[0] else window[1]
@@ -445,11 +441,11 @@ def run(curve, start: Point, correct: Corrector, settings: Settings, stop: float
                 message = (("the state became non-finite at " if not math.isfinite(xmax) else
                             f"the branch left the state range |x| <= {settings.x_bound:.3g} "
                             "(it grows without bound) at ")
-                           + f"{curve.param_name}={_shown(curve, new.u[k]):.10g}"
+                           + f"{curve.param_name}={curve.shown(new.u[k]):.10g}"
                            + ("" if not math.isfinite(xmax) else
                               "; raise Settings(x_bound=...) if this is expected"))
                 break
-            end = curve.check(new) if hasattr(curve, "check") else None
+            end = curve.check(new)
             if end is not None:
                 status, message = end
                 break
@@ -462,18 +458,18 @@ def run(curve, start: Point, correct: Corrector, settings: Settings, stop: float
     seconds = time.perf_counter() - t_start
     stats = {"corrector_calls": correct.calls, "rejected_steps": rejected,
              "points": len(points), "seconds": seconds}
-    return Run(points, hits, status, message, seconds, stats)
+    return Run(points, hits, Status(status), message, seconds, stats)
 
 
 def _window_end(curve, window, bounds, edge, value) -> tuple[str, str]:
     """The status and message of a branch that ended on an edge of its parameter window: the
     parameter's domain (``"bound"``) or the window asked for (``"left_window"``)."""
     side = 0 if edge == window[0] else 1
-    where = f"{curve.param_name}={_shown(curve, value):.10g}"
+    where = f"{curve.param_name}={curve.shown(value):.10g}"
     if bounds[side]:
         return "bound", f"reached the edge of the domain of {bounds[side]} at {where}"
-    return "left_window", (f"the branch left the parameter window [{_shown(curve, window[0]):.6g}, "
-                           f"{_shown(curve, window[1]):.6g}] at {where}")
+    return "left_window", (f"the branch left the parameter window [{curve.shown(window[0]):.6g}, "
+                           f"{curve.shown(window[1]):.6g}] at {where}")
 
 
 def branch_switch(Bu: Callable, args, correct: "Corrector", u_bp, t_old, label: str) -> Point:

@@ -164,7 +164,7 @@ class Progress:
 
     def on_point(self, i: int, pt) -> None:
         """The continuation engine's ``on_point(i, point)`` hook: the parameter is ``u[-1]``
-        (for two-parameter curves, in its own units: contin.codim2 passes it so)."""
+        (for two-parameter curves, in its own units: contin.curves.two_parameter passes it so)."""
         note = ""
         if self.verbose:
             note = (f"Newton iterations {getattr(pt, 'newton_iterations', '?')}, "

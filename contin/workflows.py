@@ -172,8 +172,8 @@ def analyze(problem, param: str = "v", stop: float = 400.0, *, params: dict | No
     and the figure (``figure``: a path, True for ``PREFIX_eq.png``, False for none). ``state``: the state whose cycle amplitude is quoted (default: the first
     with a length unit). ``progress(what, start, stop)``: a factory of progress reporters with
     ``on_point`` (contin.progress.Progress) — the CLI passes one."""
-    from .cycles import cycles as run_cycles
-    from .equilibria import equilibria
+    from .curves import cycles as run_cycles
+    from .curves import equilibria
     from .io import check_prefix
     from .problem import load_problem
 
@@ -292,9 +292,7 @@ def hopf_type(problem, over: tuple, param: str = "v", stop: float = 400.0, *,
     "figure", "units"}``: the Hopf curves to ``lo`` and ``hi`` with l1 along them, their GH
     points, the LPC curves over the subcritical stretch (``table`` rows: the second parameter,
     the Hopf speed, l1, the type and the LPC speed where there is one)."""
-    from . import codim2
-    from .cycles import cycles
-    from .equilibria import equilibria
+    from .curves import cycles, equilibria, hopf_curve, lpc_curve
     from .io import check_prefix
     from .plot import plot_curves
     from .problem import load_problem
@@ -321,7 +319,7 @@ def hopf_type(problem, over: tuple, param: str = "v", stop: float = 400.0, *,
         raise NumericalError(f"no Hopf point of {prob.name} up to {param}={stop:g} at "
                              f"{name}={prob.params[name]:g}; raise --stop or change {name}")
     h = hs[0]
-    curves = [codim2.hopf_curve(h, name, target) for target in (lo, hi)
+    curves = [hopf_curve(h, name, target) for target in (lo, hi)
               if target != prob.params[name]]
     gh = [sp for c in curves for sp in c.special("GH")]
     limits = [c.special_points[-1].data["limit"] for c in curves
@@ -330,7 +328,7 @@ def hopf_type(problem, over: tuple, param: str = "v", stop: float = 400.0, *,
     if h.data.get("hopf_type") == "subcritical":
         po = cycles(h, eq.values[0], window=(eq.values[0], stop))
         if po.special("LPC"):
-            lpcs = [codim2.lpc_curve(po.special("LPC", 1), name, target) for target in (lo, hi)
+            lpcs = [lpc_curve(po.special("LPC", 1), name, target) for target in (lo, hi)
                     if target != prob.params[name]]
     files = []
     for i, c in enumerate(curves + lpcs):

@@ -1,7 +1,6 @@
 """The generic engine: it follows any curve (not only equilibria), locates zeros of test
 functions precisely, and never recompiles a step."""
 
-import math
 
 import jax.numpy as jnp
 import numpy as np
@@ -9,10 +8,12 @@ import pytest
 
 import contin
 from contin import continuation as cont
-from contin.continuation import Point, Settings, TestFunction
+from contin.continuation import Settings
+from contin.curves.base import Curve
+from contin.curves.detect import Singularity
 
 
-class Circle:
+class Circle(Curve):
     """The circle x² + y² = R², continued in y; the turning points in y are at (0, ±R)."""
 
     param_name = "y"
@@ -21,8 +22,12 @@ class Circle:
 
     def __init__(self, radius):
         self.args = {"R": jnp.asarray(radius)}
-        self.test_functions = (TestFunction("LP", lambda pt: float(pt.t[1]),
-                                            lambda pt: ({"x": float(pt.u[0])}, True)),)
+
+    def tests(self):
+        return {"ty": lambda pt: float(pt.t[1])}
+
+    def singularities(self):
+        return (Singularity("LP", ("ty",), confirm=lambda pt: ({"x": float(pt.u[0])}, True)),)
 
     @staticmethod
     def residual(u, args):

@@ -168,7 +168,8 @@ def test_lorenz_cycles_end_at_the_homoclinic_orbit(lorenz_cycles):
     saddle index ν = b/λu < 1, so the cycle's period grows like T ≈ A − ln(r − r_h)/|λs|
     = A − (3/8) ln(r − r_h). The fit of (A, slope, r_h) to the branch must give both."""
     _, po = lorenz_cycles
-    assert po.status == "completed" and "homoclinic" in po.message
+    # the period grows without bound: the branch ends "diverged" (issue 13: not "completed")
+    assert po.status == contin.Status.DIVERGED and "homoclinic" in po.message
     assert po.period[-1] > 4.0 * po.period[0] * 0.99
     assert R_HOMOCLINIC < po.values[-1] < R_HOMOCLINIC + 0.1
     k = po.period > 1.6

@@ -282,7 +282,7 @@ def test_rightmost_eigenvalues_of_a_diffusion_spectrum():
     must give the same 12 rightmost as dense eigvals, before and after the first Hopf point."""
     import jax
 
-    from contin.equilibria import _rightmost
+    from contin.curves.equilibrium import _rightmost
     from problems import brusselator_1d as b1
 
     N = 200

@@ -1,4 +1,4 @@
-"""contin.floquet: the monodromy matrix read off the dense shooting Jacobian (single and multiple
+"""contin.orbits.floquet: the monodromy matrix read off the dense shooting Jacobian (single and multiple
 shooting) against the analytic monodromy ``expm(A T)`` of a linear system and against the exact
 discrete map; Arnoldi multipliers against a matrix with a known, well separated spectrum; the
 trivial multiplier and its accuracy warning."""
@@ -13,8 +13,8 @@ import pytest
 from scipy.linalg import expm
 
 import contin  # noqa: F401  (float64)
-from contin import floquet
-from contin.shooting import make_residual, orbit_flow
+from contin.orbits import floquet
+from contin.orbits.shooting import make_residual, orbit_flow
 
 # x' = s A x with s = p[0] (the "continued parameter", 1 here): a damped oscillator coupled to a
 # growing and a decaying mode; expm(A T) is the exact monodromy of the flow over time T.

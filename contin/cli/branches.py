@@ -50,7 +50,7 @@ def eq_cmd(
     interrupted run."""
     _check_out(out)
     _enable_cache()
-    from ..equilibria import equilibria
+    from ..curves import equilibria
     from ..problem import load_problem
 
     prob = load_problem(problem)
@@ -84,7 +84,7 @@ def eq_cmd(
 
 
 def _shooting(segments, steps, method, linear, amplitude, max_period):
-    from ..cycles import Shooting
+    from ..orbits import Shooting
 
     kw = {k: v for k, v in dict(segments=segments, steps=steps, method=method, linear=linear,
                                 initial_amplitude=amplitude,
@@ -140,7 +140,7 @@ def po_cmd(
     BPC and GR (grazing of a switching surface). FILE:LABEL may be given as - with --resume."""
     _check_out(out)
     _enable_cache()
-    from ..cycles import cycles
+    from ..curves import cycles
     from ..errors import InputError
 
     settings = _settings(ds, ds_max, ds_min, max_steps, _parse_direction(direction))
@@ -174,11 +174,11 @@ def po_cmd(
 
 def _curve_cmd(kind, start_from, param, stop, log, out, as_json, ds, ds_max, max_steps, quiet,
                resume, problem, trust, columns=None, verbose=False, ds_min=None):
-    from .. import codim2
+    from .. import curves
     from ..errors import InputError
 
     settings = _settings(ds, ds_max, ds_min, max_steps, None)
-    fn = {"hopf": codim2.hopf_curve, "fold": codim2.fold_curve, "lpc": codim2.lpc_curve}[kind]
+    fn = {"hopf": curves.hopf_curve, "fold": curves.fold_curve, "lpc": curves.lpc_curve}[kind]
     if resume:
         if not out:
             raise InputError("--resume needs -o FILE naming the curve file to continue")

@@ -88,7 +88,7 @@ def _fail(message: str, code: int, status: str, as_json: bool) -> None:
 
 def exit_code_for(status: str) -> int:
     """The exit status of a finished run (design.md contract 5)."""
-    from ..continuation import FAILED
+    from ..status import FAILED
 
     if status == "interrupted":
         from ..interrupt import exit_code
@@ -288,7 +288,7 @@ def _summary(branch, file, columns=None, quiet=False):
 
 def _finish(branch, as_json, columns=None, quiet=False):
     """Print a finished run (table or JSON), say what was kept, and exit by its status."""
-    from ..continuation import FAILED
+    from ..status import FAILED
 
     file = branch.file
     if as_json:

@@ -1,5 +1,6 @@
 """The equilibrium curve ``f(x, p) = 0`` in one parameter: residual, stability, the test functions
-of fold (LP), Hopf (H) and branch points (BP), their normal-form data, and branch switching at BP.
+of fold (LP), Hopf (H) and branch points (BP), their normal-form data, user events, and branch
+switching at BP.
 
 Test functions (evaluated on the converged point, its unit tangent ``t`` and ``J = F_u``):
 
@@ -23,15 +24,18 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from . import continuation as cont
-from ._x64 import require_x64
-from .branch import (Branch, SpecialPoint, joined, recorder, relabel, resumable,
-                     resumed_settings)
-from .continuation import Point, Settings, TestFunction
-from .errors import InputError, NumericalError
-from .io import RunOutput
-from .normal_forms import bilinear, fold_coefficient, hopf_coefficients, trilinear
-from .problem import Problem, load_problem
+from .. import continuation as cont
+from .._x64 import require_x64
+from ..branch import (Branch, SpecialPoint, joined, recorder, relabel, resumable,
+                      resumed_settings)
+from ..continuation import Point
+from ..errors import InputError, NumericalError
+from ..io import RunOutput
+from ..normal_forms import bilinear, fold_coefficient, hopf_coefficients, trilinear
+from ..problem import Problem, load_problem
+from .base import Curve, checked_request
+from .detect import (BorderedDeterminant, Singularity, check_events, complex_mask, eig_scale,
+                     event_singularities, pair_crossed)
 
 
 def _compiled(problem: Problem):
@@ -54,14 +58,6 @@ def _compiled(problem: Problem):
         }
 
     return problem.cached("equilibria", build)
-
-
-def _eig_scale(lam) -> float:
-    return max(1.0, float(np.max(np.abs(lam)))) if lam.size else 1.0
-
-
-def _complex_mask(lam):
-    return np.abs(lam.imag) > 1e-9 * _eig_scale(lam)
 
 
 def _rightmost(A: np.ndarray, k: int) -> np.ndarray:
@@ -104,29 +100,46 @@ def _rightmost(A: np.ndarray, k: int) -> np.ndarray:
     return lam[np.lexsort((-lam.imag, -lam.real))][:k]
 
 
-class EquilibriumCurve:
-    """Equilibria of ``problem`` continued in ``param``; ``u = (x, param)``."""
+class EquilibriumCurve(Curve):
+    """Equilibria of ``problem`` continued in its parameter number ``k``; ``u = (x, p_k)``.
+
+    Special points (the singularity matrix: which test function changes sign): LP — ``tp``;
+    BP — ``bp``; H — ``hopf`` (and a complex pair crossed); a user event ``NAME`` — its ``g``.
+    """
 
     kind = "equilibria"
 
-    def __init__(self, problem: Problem, param: str, pvec: np.ndarray,
-                 eigenvalues: "int | None" = None):
+    def __init__(self, problem: Problem, k: int, eigenvalues: "int | None" = None,
+                 events: dict | None = None):
         self.problem = problem
-        self.param_name = param
-        self.k = problem.param_names.index(param)
+        self.k = k
+        self.param_name = problem.param_names[k]
         self.n_state = problem.n
         self.param_index = problem.n
-        self.pvec = np.asarray(pvec, dtype=float)
+        self.pvec = problem.param_vector()
         self.fns = _compiled(problem)
         self.args = {"p": jnp.asarray(self.pvec), "k": jnp.asarray(self.k, dtype=jnp.int32)}
-        self._scale = None
+        self._bp = BorderedDeterminant()
         # all eigenvalues (small n), or the `eigenvalues` rightmost ones by Arnoldi (large n)
         self.n_eig = eigenvalues if eigenvalues and eigenvalues < problem.n - 2 else None
-        self.test_functions = (
-            TestFunction("LP", self._lp_value, self._lp_confirm),
-            TestFunction("BP", self._bp_value, self._bp_confirm),
-            TestFunction("H", self._hopf_value, self._hopf_confirm, self._hopf_crossed),
-        )
+        self.events = events or {}
+
+    def tests(self) -> dict:
+        out = {"tp": self._lp_value, "bp": self._bp.value, "hopf": self._hopf_value}
+        out.update(self._event_parts()[0])
+        return out
+
+    def singularities(self) -> tuple:
+        return (Singularity("LP", ("tp",), confirm=self._lp_confirm),
+                Singularity("BP", ("bp",), confirm=self._bp_confirm),
+                Singularity("H", ("hopf",), confirm=self._hopf_confirm,
+                            crossed=self._hopf_crossed),
+                *self._event_parts()[1])
+
+    def _event_parts(self):
+        names = self.problem.param_names
+        return event_singularities(self.events, lambda pt: (
+            pt.u[: self.n_state], dict(zip(names, (float(v) for v in self.pvec_at(pt.u))))))
 
     # -- per point -------------------------------------------------------------------------
     def pvec_at(self, u) -> np.ndarray:
@@ -141,7 +154,7 @@ class EquilibriumCurve:
         else:
             lam = _rightmost(A, self.n_eig)
         lam = lam[np.lexsort((-lam.imag, -lam.real))]
-        n_unstable = int(np.sum(lam.real > 1e-12 * _eig_scale(lam)))
+        n_unstable = int(np.sum(lam.real > 1e-12 * eig_scale(lam)))
         return {"eigenvalues": lam, "n_unstable": n_unstable, "stable": n_unstable == 0}
 
     # -- LP ---------------------------------------------------------------------------------
@@ -152,29 +165,14 @@ class EquilibriumCurve:
         n = self.n_state
         A = pt.J[:, :n]
         lam = pt.info["eigenvalues"]
-        if np.min(np.abs(lam)) > 1e-6 * _eig_scale(lam):
+        if np.min(np.abs(lam)) > 1e-6 * eig_scale(lam):
             return None
         nf = fold_coefficient(A, pt.u[:n], jnp.asarray(self.pvec_at(pt.u)), self.fns["B"])
         return {"a": nf["a"]}, abs(pt.t[-1]) < 1e-8
 
     # -- BP ---------------------------------------------------------------------------------
-    def _row_scale(self, pt: Point) -> np.ndarray:
-        """Row scales of ``[F_u; tᵀ]`` frozen at the first point, so that the BP test function is
-        a smooth multiple of the determinant along the whole branch."""
-        if self._scale is None:
-            r = np.linalg.norm(pt.J, axis=1)
-            floor = max(1e-8 * float(np.max(r)) if r.size else 0.0, 1e-300)
-            self._scale = np.append(np.where(r > floor, r, max(float(np.max(r)), 1.0)), 1.0)
-        return self._scale
-
-    def _bp_value(self, pt: Point) -> float:
-        M = np.vstack([pt.J, pt.t[None, :]]) / self._row_scale(pt)[:, None]
-        sign, logdet = np.linalg.slogdet(M)
-        return float(sign * math.exp(logdet)) if math.isfinite(logdet) else 0.0
-
     def _bp_confirm(self, pt: Point):
-        s = np.linalg.svd(pt.J / self._row_scale(pt)[:-1, None], compute_uv=False)
-        rel = s[-1] / max(s[0], 1.0)
+        rel = self._bp.smallest(pt)
         if rel > 1e-6:
             return None
         return {"sigma_min": float(rel)}, rel < 1e-8
@@ -182,14 +180,14 @@ class EquilibriumCurve:
     # -- H ----------------------------------------------------------------------------------
     def _hopf_value(self, pt: Point) -> float:
         lam = pt.info["eigenvalues"]
-        cmask = _complex_mask(lam)
+        cmask = complex_mask(lam)
         if self.n_eig is not None:
             # k rightmost only: (-1)^(complex pairs with Re > 0) times the smallest |Re| of a
             # complex pair. Eigenvalues entering or leaving the subset (at its left end) change
             # the magnitude, never the sign; folds and neutral saddles do not change it either.
             up = lam[cmask & (lam.imag > 0)]
             if up.size == 0:
-                return _eig_scale(lam)
+                return eig_scale(lam)
             sign = -1.0 if int(np.sum(up.real > 0)) % 2 else 1.0
             return sign * float(np.min(np.abs(up.real)))
         sign = 1.0
@@ -200,16 +198,16 @@ class EquilibriumCurve:
         for i in range(real.size):
             for j in range(i + 1, real.size):
                 sign *= 1.0 if real[i] + real[j] >= 0 else -1.0
-        mag = float(np.min(np.abs(up.real))) if up.size else _eig_scale(lam)
+        mag = float(np.min(np.abs(up.real))) if up.size else eig_scale(lam)
         return sign * mag
 
     def _hopf_crossed(self, p0: Point, p1: Point) -> bool:
         """A complex pair crossed the imaginary axis (else the sign change is a neutral saddle)."""
-        return _pair_crossed(p0.info["eigenvalues"], p1.info["eigenvalues"], lambda z: z.real)
+        return pair_crossed(p0.info["eigenvalues"], p1.info["eigenvalues"], lambda z: z.real)
 
     def _hopf_confirm(self, pt: Point):
         lam = pt.info["eigenvalues"]
-        up = lam[_complex_mask(lam) & (lam.imag > 0)]
+        up = lam[complex_mask(lam) & (lam.imag > 0)]
         if up.size == 0:
             return None  # a neutral saddle: the sign change came from a real pair
         z = up[np.argmin(np.abs(up.real))]
@@ -229,37 +227,11 @@ class EquilibriumCurve:
         return data, abs(z.real) <= 1e-8 * abs(z)
 
 
-def _pair_crossed(lam0, lam1, side) -> bool:
-    """Whether a complex eigenvalue (Im > 0) changed the sign of ``side(z)`` between two points:
-    each one at the second point is matched to the nearest at the first (small steps)."""
-    up0 = lam0[_complex_mask(lam0) & (lam0.imag > 0)]
-    up1 = lam1[_complex_mask(lam1) & (lam1.imag > 0)]
-    if up0.size == 0 or up1.size == 0:
-        return False
-    for z in up1:
-        z0 = up0[np.argmin(np.abs(up0 - z))]
-        if side(z) * side(z0) <= 0:
-            return True
-    return False
-
-
-def _settings(settings) -> Settings:
-    if settings is None:
-        return Settings()
-    if isinstance(settings, dict):
-        return Settings(**settings)
-    if not isinstance(settings, Settings):
-        raise InputError(f"settings must be a contin.Settings or a dict, not {type(settings).__name__}")
-    return settings
-
-
-
-
 def equilibria(problem, param: str, stop: float, start=None, settings=None, *,
                params: dict | None = None, x0=None, on_point=None,
                output: str | None = None, checkpoint_seconds: float = 2.0,
                resume: "Branch | str | None" = None,
-               eigenvalues: "int | str" = "auto") -> Branch:
+               eigenvalues: "int | str" = "auto", events: dict | None = None) -> Branch:
     """Continue equilibria of ``problem`` in ``param`` up to ``stop``.
 
     Parameters
@@ -283,6 +255,10 @@ def equilibria(problem, param: str, stop: float, start=None, settings=None, *,
         systems: stability and the Hopf/fold test functions then use those, so ``k`` must exceed
         the number of unstable eigenvalues by at least 2 to see the next crossing), or ``"auto"``
         (all up to 400 states, else 12).
+    events : user events ``{NAME: g}``, ``g(x, p) -> float`` with ``x`` the state and ``p`` the
+        parameter values by name: where ``g`` changes sign along the branch a special point of
+        type ``NAME`` is located (as LP, H, BP are), stored and labelled ``NAME1``, ``NAME2``, ...
+        (a restart label). Names must not be built-in types and must not end in a digit.
 
     Returns a :class:`Branch` of kind ``"equilibria"``. Its ``status`` says why it ended
     (``completed``, ``bound``, ``left_window``, ``max_steps``, ``newton_failed``, ``diverged``,
@@ -293,15 +269,14 @@ def equilibria(problem, param: str, stop: float, start=None, settings=None, *,
     """
     require_x64()
     problem = load_problem(problem)
-    problem.check_param(param)
+    events = check_events(events)
     switching = False
     old = (resumable(resume, "equilibria", problem.name, param, problem=problem)
            if resume is not None else None)
-    settings = resumed_settings(old, settings) if old is not None else _settings(settings)
+    at: dict = {}
     if old is not None:
-        problem = problem.with_params(**{k: v for k, v in old.params.items()
-                                         if k != param and k in problem.params})
-        problem = problem.with_params(**{param: float(old.values[-1])})
+        at = {k: v for k, v in old.params.items() if k != param}
+        at[param] = float(old.values[-1])
         start = None
         x0 = old.x[-1]
     if isinstance(start, SpecialPoint):
@@ -310,7 +285,7 @@ def equilibria(problem, param: str, stop: float, start=None, settings=None, *,
         if unknown:
             raise InputError(f"{sp.label} belongs to a problem with parameters {unknown} that "
                              f"{problem.name!r} does not have")
-        problem = problem.with_params(**sp.params)
+        at = dict(sp.params)
         x_start = np.asarray(sp.x, dtype=float)
         switching = sp.type == "BP"
         if switching and sp.param and sp.param != param:
@@ -320,21 +295,16 @@ def equilibria(problem, param: str, stop: float, start=None, settings=None, *,
         x_start = problem.x0 if start is None else np.asarray(start, dtype=float).ravel()
         if x0 is not None:
             x_start = np.asarray(x0, dtype=float).ravel()
-    if params:
-        problem = problem.with_params(**params)
+    req = checked_request(problem, param, stop, at=at, params=params,
+                          settings=settings if old is None else {})
+    problem, stop, p0 = req.problem, req.stop, req.start_value
+    settings = resumed_settings(old, settings) if old is not None else req.settings
     if x_start.shape != (problem.n,) or not np.all(np.isfinite(x_start)):
         raise InputError(f"start state must be {problem.n} finite numbers, got {x_start.tolist()}")
-    stop = float(stop)
-    if not math.isfinite(stop):
-        raise InputError(f"stop value must be finite, got {stop}")
-    problem.check_value(param, stop, "the stop value")
     bad = problem.outside_bounds(x_start, x_start)
     if bad:
         raise InputError(f"the start state is outside the range where {problem.name} is "
                          f"defined: {bad}")
-    p0 = problem.params[param]
-    if stop == p0:
-        raise InputError(f"the stop value {param}={stop:g} equals the start value; give another")
     direction = settings.direction if settings.direction is not None else (1 if stop > p0 else -1)
     if (stop - p0) * direction < 0 and not switching:
         raise InputError(
@@ -354,7 +324,7 @@ def equilibria(problem, param: str, stop: float, start=None, settings=None, *,
                          f"{eigenvalues!r}")
     with (RunOutput(output, checkpoint_seconds, resuming=old is not None) if output
           else contextlib.nullcontext()) as out:
-        curve = EquilibriumCurve(problem, param, problem.param_vector(), n_eig)
+        curve = EquilibriumCurve(problem, req.k, n_eig, events)
         correct = cont.Corrector(curve.fns["correct"], curve, settings)
         u0 = np.concatenate([x_start, [p0]])
         e_p = np.zeros(problem.n + 1)
@@ -435,7 +405,6 @@ def _singular_start(problem: Problem, param: str, x, p0: float, res: float) -> s
 
 def _build(points, hits, status, message, start_reason, stats, *, problem, param, settings):
     n = problem.n
-    k = problem.param_names.index(param)
     U = np.array([pt.u for pt in points])
     arrays = {
         "values": U[:, -1],

@@ -1,0 +1,112 @@
+"""The :class:`OrbitMethod` protocol: how a periodic orbit becomes a vector of unknowns and a
+residual, and how its Floquet multipliers are read off.
+
+The cycle curve (:mod:`contin.curves.cycle`) and the fold-of-cycles curve
+(:mod:`contin.curves.lpc`) know only this protocol; :class:`contin.Shooting` is the first
+implementation and collocation the second to come. The continuation vector of a cycle is
+``u = (y, p)`` with ``y`` the method's ``size(n)`` orbit unknowns (their layout is the method's
+business) and ``p`` the continued parameter; the residual has ``size(n)`` rows (the orbit's
+equations and one phase condition), so ``R_y`` is square, as the LPC curve needs.
+
+A method is a frozen dataclass of its options: it is passed by value (``method=Shooting(...)``,
+as diffrax passes ``solver=`` and BifurcationKit a ``ShootingProblem``), compared by value, and
+stored in branch files as ``{prefix}_{option}`` settings so that a resume rebuilds it.
+"""
+
+from __future__ import annotations
+
+import abc
+import dataclasses
+
+import numpy as np
+
+
+class OrbitMethod(abc.ABC):
+    """A way to compute periodic orbits (shooting, collocation)."""
+
+    #: the name stored in files (``settings["orbit_method"]``)
+    name: str = ""
+
+    # -- the layout of y ----------------------------------------------------------------------
+    @abc.abstractmethod
+    def size(self, n: int) -> int:
+        """How many orbit unknowns ``y`` a system of ``n`` states has (the period included)."""
+
+    @abc.abstractmethod
+    def period(self, y: np.ndarray, n: int) -> float:
+        """The period ``T`` (time units) held in ``y``."""
+
+    @abc.abstractmethod
+    def start_point(self, y: np.ndarray, n: int) -> np.ndarray:
+        """The orbit's state at its phase origin (the branch's ``x``)."""
+
+    @abc.abstractmethod
+    def unknowns(self, fns: dict, x0, period: float, pvec, n: int) -> np.ndarray:
+        """``y`` of the orbit through ``x0`` with period ``period`` (e.g. the segments' starts)."""
+
+    @abc.abstractmethod
+    def hopf_guess(self, x_star, q, eps: float, period: float) -> tuple[np.ndarray, np.ndarray]:
+        """``y`` of the small orbit ``x* + 2ε Re(q e^{iωt})`` near a Hopf point, and the direction
+        (in ``y``) along which the first Newton correction is bordered."""
+
+    @abc.abstractmethod
+    def push(self, w: np.ndarray, n: int) -> np.ndarray:
+        """A direction in ``y`` that moves the phase origin along the state direction ``w``
+        (switching onto the period-doubled orbit)."""
+
+    # -- compiled functions and multipliers -----------------------------------------------------
+    @abc.abstractmethod
+    def compiled(self, problem, linear: str) -> dict:
+        """The compiled functions of this method on ``problem`` (shared, built once): ``residual``
+        ``R(u, args)``, ``correct`` (the engine's corrector), ``Bu`` (second derivative, branch
+        switching), ``orbit(x0, T, pvec)`` (the trajectory over one period), ``extent(x0, T,
+        pvec)`` (min and max of each state), ``f`` and ``jac`` of the vector field; ``summary``
+        when the problem has switching surfaces."""
+
+    @abc.abstractmethod
+    def linear_for(self, unknowns: int) -> str:
+        """The linear solver of the corrector (``"dense"`` or ``"gmres"``) for this many unknowns."""
+
+    @abc.abstractmethod
+    def multipliers(self, fns: dict, J, y: np.ndarray, pvec, n: int) -> np.ndarray:
+        """The Floquet multipliers of the orbit ``y`` (largest modulus first), from the dense
+        Jacobian ``J`` of the residual when the corrector formed one (else ``None``)."""
+
+    @abc.abstractmethod
+    def monodromy(self, J, n: int) -> np.ndarray:
+        """The monodromy matrix ``∂φ(x0, T)/∂x0`` from the dense Jacobian of the residual."""
+
+    @abc.abstractmethod
+    def doubled(self) -> "OrbitMethod":
+        """The method for orbits of twice the period (switching at a period doubling)."""
+
+    # -- options in files -----------------------------------------------------------------------
+    prefix: str = ""
+
+    def to_settings(self) -> dict:
+        """The options as branch-file settings, ``{prefix}_{field}``."""
+        out = {f"{self.prefix}_{k}": v for k, v in dataclasses.asdict(self).items()}
+        out["orbit_method"] = self.name
+        return out
+
+    @classmethod
+    def from_settings(cls, settings: dict) -> "OrbitMethod":
+        """The method recorded in a branch file's settings (unknown keys ignored)."""
+        names = {f.name for f in dataclasses.fields(cls)}
+        p = f"{cls.prefix}_"
+        return cls(**{k[len(p):]: v for k, v in settings.items()
+                      if k.startswith(p) and k[len(p):] in names})
+
+
+def method_from_settings(settings: dict) -> OrbitMethod:
+    """The orbit method a branch file records (files before methods were objects: shooting)."""
+    from .shooting import Shooting
+
+    methods = {"shooting": Shooting}
+    name = settings.get("orbit_method", "shooting")
+    if name not in methods:
+        from ..errors import InputError
+
+        raise InputError(f"unknown orbit method {name!r} in the branch file; known: "
+                         f"{', '.join(methods)}")
+    return methods[name].from_settings(settings)

@@ -1,0 +1,225 @@
+"""Shooting (:class:`Shooting`, an :class:`~contin.orbits.base.OrbitMethod`): residuals for periodic orbits of autonomous systems, with the period as an unknown.
+
+Single shooting (``m = 1``): unknowns ``u = (x0, T, p)``,
+
+    R(u) = [ φ(x0, T; p) − x0 ;  (x0 − x_ref)·f(x_ref) ] = 0,
+
+multiple shooting with ``m`` segments: ``u = (X_0, ..., X_{m-1}, T, p)``,
+
+    R(u) = [ φ(X_i, T/m; p) − X_{(i+1) mod m}  (i = 0..m-1) ;  (X_0 − x_ref)·f(x_ref) ] = 0.
+
+The phase condition pins the orbit to the hyperplane through the previous orbit's initial point
+``x_ref`` orthogonal to the flow there; ``x_ref`` and ``f(x_ref)`` are traced arguments, updated
+after every accepted continuation step without recompiling. ``φ`` is the fixed-step flow map of
+:mod:`contin.integrate`, smooth in ``(x0, T, p)``, so Newton's method works on exact derivatives
+(dense Jacobian by ``jax.jacfwd`` for small systems, JVPs inside GMRES for large ones).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ..errors import InputError
+from ..integrate import METHODS, flow, trajectory
+from . import floquet
+from .base import OrbitMethod
+
+
+def _segments(f, X, T, pvec, m, seg_steps, method, surfaces):
+    """Each segment's end.  With switching surfaces the segments run one after another
+    (``lax.map``): under ``vmap`` the crossing branch of every step would be evaluated always."""
+    one = lambda x: flow(f, x, T / m, pvec, seg_steps, method, surfaces)
+    if m == 1:
+        return one(X[0])[None]
+    return jax.lax.map(one, X) if surfaces is not None else jax.vmap(one)(X)
+
+
+def make_residual(f, n: int, m: int, n_steps: int, method: str, surfaces=None):
+    """The shooting residual ``R(u, args)`` with ``args = {p, k, xr, fr}``.
+
+    ``p``: all parameter values (``p[k]`` is replaced by the continued parameter ``u[-1]``);
+    ``n_steps``: integration steps per period (``n_steps // m`` per segment); ``surfaces``:
+    switching surfaces ``g(x, p) -> (k,)`` the flow steps exactly onto.
+    """
+    seg_steps = max(1, n_steps // m)
+
+    def residual(u, args):
+        pvec = args["p"].at[args["k"]].set(u[-1])
+        T = u[-2]
+        X = u[: m * n].reshape(m, n)
+        ends = _segments(f, X, T, pvec, m, seg_steps, method, surfaces)
+        gaps = (ends - jnp.roll(X, -1, axis=0)).ravel()
+        phase = (X[0] - args["xr"]) @ args["fr"]
+        return jnp.concatenate([gaps, phase[None]])
+
+    return residual
+
+
+def orbit_flow(f, n: int, m: int, n_steps: int, method: str, surfaces=None):
+    """``(x0, T, pvec) -> φ(x0, T)`` over the whole period with the segments' step counts."""
+    seg_steps = max(1, n_steps // m)
+
+    def full(x0, T, pvec):
+        x = x0
+        for _ in range(m):
+            x = flow(f, x, T / m, pvec, seg_steps, method, surfaces)
+        return x
+
+    return full
+
+
+@dataclass(frozen=True)
+class Shooting(OrbitMethod):
+    """Periodic orbits by (multiple) shooting with a fixed-step integrator; ``y = (X_0, ...,
+    X_{m-1}, T)``.
+
+    segments : shooting segments ``m`` (1: single shooting).
+    steps : fixed integration steps per period (``steps // m`` per segment).
+    method : ``"rk4"`` or ``"dopri5"`` (fixed-step 5th order).
+    linear : ``"dense"`` (Jacobian + LU), ``"gmres"`` (matrix-free Newton–Krylov) or ``"auto"``
+        (dense up to ``dense_max`` unknowns).
+    floquet : multipliers to compute by Arnoldi on the matrix-free path (the largest in modulus).
+    initial_amplitude : the first orbit's amplitude (max deviation of a state from the Hopf
+        equilibrium); ``None``: chosen from l1 so that the parameter moves by ``hopf_shift``
+        (relative).
+    max_period : the branch ends where the period exceeds this multiple of the first period
+        (approach to a homoclinic orbit).
+    """
+
+    segments: int = 1
+    steps: int = 400
+    method: str = "rk4"
+    linear: str = "auto"
+    dense_max: int = 240
+    floquet: int = 8
+    initial_amplitude: float | None = None
+    hopf_shift: float = 2e-3
+    max_period: float = 50.0
+
+    name = "shooting"
+    prefix = "shooting"
+
+    def __post_init__(self):
+        if self.segments < 1:
+            raise InputError(f"Shooting: segments must be >= 1, got {self.segments}")
+        if self.steps < 4 * self.segments:
+            raise InputError(f"Shooting: need at least 4 steps per segment, got steps={self.steps}"
+                             f" for {self.segments} segments")
+        if self.method not in METHODS:
+            raise InputError(f"Shooting: method must be one of {METHODS}, not {self.method!r}")
+        if self.linear not in ("auto", "dense", "gmres"):
+            raise InputError(f"Shooting: linear must be 'auto', 'dense' or 'gmres', not "
+                             f"{self.linear!r}")
+        if self.initial_amplitude is not None and not (self.initial_amplitude > 0
+                                                       and math.isfinite(self.initial_amplitude)):
+            raise InputError("Shooting: initial_amplitude must be a positive number, got "
+                             f"{self.initial_amplitude}")
+
+    # -- layout -------------------------------------------------------------------------------
+    def size(self, n: int) -> int:
+        return self.segments * n + 1
+
+    def period(self, y, n: int) -> float:
+        return float(y[self.segments * n])
+
+    def start_point(self, y, n: int) -> np.ndarray:
+        return np.asarray(y[:n])
+
+    def unknowns(self, fns, x0, period, pvec, n):
+        m = self.segments
+        if m == 1:
+            X = np.asarray(x0, float)[None]
+        else:
+            orbit = np.asarray(fns["orbit"](jnp.asarray(x0), period, jnp.asarray(pvec)))
+            X = orbit[[i * (self.steps // m) for i in range(m)]]
+        return np.concatenate([X.ravel(), [float(period)]])
+
+    def hopf_guess(self, x_star, q, eps, period):
+        m = self.segments
+        turn = [np.exp(2j * math.pi * j / m) for j in range(m)]
+        X = np.stack([x_star + 2 * eps * (q * z).real for z in turn])
+        D = np.stack([(q * z).real for z in turn])
+        return np.concatenate([X.ravel(), [period]]), np.concatenate([D.ravel(), [0.0]])
+
+    def push(self, w, n):
+        W = np.zeros((self.segments, n))
+        W[0] = w
+        return np.concatenate([W.ravel(), [0.0]])
+
+    def linear_for(self, unknowns: int) -> str:
+        if self.linear != "auto":
+            return self.linear
+        return "dense" if unknowns <= self.dense_max else "gmres"
+
+    def doubled(self) -> "Shooting":
+        return dataclasses.replace(self, steps=2 * self.steps)
+
+    # -- compiled functions ----------------------------------------------------------------------
+    def compiled(self, problem, linear: str) -> dict:
+        from .. import continuation as cont
+        from ..nonsmooth import orbit_summary
+        from ..normal_forms import bilinear
+
+        key = ("cycles", self.segments, self.steps, self.method, linear)
+
+        def build():
+            f, n, m, steps, scheme = problem.f, problem.n, self.segments, self.steps, self.method
+            g = problem.g_or_none
+            residual = make_residual(f, n, m, steps, scheme, g)
+            full = orbit_flow(f, n, m, steps, scheme, g)
+            label = f"cycles-correct:{problem.name}:m{m}:N{steps}:{scheme}:{linear}"
+
+            def extent(x0, T, pvec):
+                if g is not None:
+                    xs = trajectory(f, x0, T, pvec, steps, scheme, g)
+                    return jnp.stack([xs.min(axis=0), xs.max(axis=0)])
+                h = T / steps
+
+                def body(i, c):
+                    x, lo, hi = c
+                    x = flow(f, x, h, pvec, 1, scheme)
+                    return x, jnp.minimum(lo, x), jnp.maximum(hi, x)
+
+                _, lo, hi = jax.lax.fori_loop(0, steps, body, (x0, x0, x0))
+                return jnp.stack([lo, hi])
+
+            fns = {
+                "residual": residual,
+                "correct": cont.make_corrector(residual, label, linear),
+                "f": jax.jit(f),
+                "jac": jax.jit(jax.jacfwd(f)),
+                "extent": jax.jit(extent),
+                "monodromy_mv": jax.jit(lambda x0, T, pvec, v: jax.jvp(
+                    lambda y: full(y, T, pvec), (x0,), (v,))[1]),
+                "monodromy": jax.jit(lambda x0, T, pvec: jax.vmap(
+                    lambda v: jax.jvp(lambda y: full(y, T, pvec), (x0,), (v,))[1],
+                    out_axes=1)(jnp.eye(n))),
+                "orbit": jax.jit(lambda x0, T, pvec: trajectory(f, x0, T, pvec, steps, scheme, g)),
+                "Bu": bilinear(residual, f"cycles-Bu:{problem.name}"),
+            }
+            if g is not None:
+                fns["summary"] = jax.jit(orbit_summary(f, g, steps, scheme))
+            return fns
+
+        return problem.cached(key, build)
+
+    def multipliers(self, fns, J, y, pvec, n):
+        if J is not None:
+            return floquet.multipliers_dense(floquet.monodromy_from_jacobian(J, n, self.segments))
+        x0, T = jnp.asarray(y[:n]), self.period(y, n)
+        if n <= max(64, self.floquet + 2):
+            # small n on the matrix-free path: M from n JVPs in one batched pass
+            return floquet.multipliers_dense(np.asarray(fns["monodromy"](x0, T, jnp.asarray(pvec))))
+        mv = fns["monodromy_mv"]
+        return floquet.multipliers_arnoldi(
+            lambda v: mv(x0, T, jnp.asarray(pvec), jnp.asarray(v)), n, k=self.floquet)
+
+    def monodromy(self, J, n: int) -> np.ndarray:
+        """The monodromy matrix from the dense Jacobian of the residual."""
+        return floquet.monodromy_from_jacobian(J, n, self.segments)
