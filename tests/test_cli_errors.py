@@ -18,7 +18,10 @@ from typer.testing import CliRunner
 import contin
 import contin.interrupt
 import contin.scan
+import contin.scan_files
 import contin.simulate
+import contin.sweep
+import contin.trajectory_files
 from contin.cli import app, main
 from contin.io import OutputLock, partial_path
 
@@ -218,8 +221,8 @@ def test_outputs_are_checked_before_any_work(cli, tmp_path, lorenz_file, monkeyp
     def no_work(*a, **k):
         raise AssertionError("computed before checking the output")
 
-    for mod, name in (("contin.equilibria", "equilibria"), ("contin.cycles", "cycles"),
-                      ("contin.codim2", "hopf_curve")):
+    for mod, name in (("contin.curves", "equilibria"), ("contin.curves", "cycles"),
+                      ("contin.curves", "hopf_curve")):
         monkeypatch.setattr(sys.modules[mod], name, no_work)
     code, out, err = cli(*args)
     assert code == 2 and what in one_line(err)
@@ -602,6 +605,7 @@ def no_work(monkeypatch):
 
     monkeypatch.setattr(contin.scan, "_run_cells", boom)
     monkeypatch.setattr(contin.simulate, "simulate", boom)
+    monkeypatch.setattr(contin.sweep, "simulate", boom)     # the sweep's own import of it
 
 
 # -- bad numbers and options: exit 2 before any work ---------------------------------------
@@ -895,7 +899,7 @@ def test_simulate_completed_status(tmp_path):
     r = invoke(*SIM, "-o", out, "--json")
     assert r.exit_code == 0, r.output
     assert json.loads(r.stdout)["status"] == "completed"
-    assert contin.simulate.load_trajectory(str(out))["status"] == "completed"
+    assert contin.trajectory_files.load_trajectory(str(out))["status"] == "completed"
 
 
 # -- interrupts (in process: stop_requested patched) -----------------------------------------
@@ -913,7 +917,7 @@ def test_scan_interrupt_in_process(tmp_path, monkeypatch):
     assert obj["status"] == "interrupted" and obj["exit_code"] == 130 and obj["done"] == 1
     assert obj["file"] == part and "run the same command again" in obj["message"]
     assert "1/4 cells are kept in" in r.stderr and not out.exists()
-    assert contin.scan.load_scan(part).done.sum() == 1
+    assert contin.scan_files.load_scan(part).done.sum() == 1
     monkeypatch.setattr(contin.interrupt, "stop_requested", lambda: False)
     r = invoke(*SCAN, "--chunk", "1", "-o", out, "--json", "--quiet")
     assert r.exit_code == 0, r.output
@@ -926,20 +930,20 @@ def test_sweep_interrupt_in_process(tmp_path, monkeypatch):
     and the two values done, no NAME.h5; the message says sweeps do not resume."""
     out = tmp_path / "w.h5"
     n = []
-    real = contin.simulate.simulate
+    real = contin.sweep.simulate
 
     def counted(*a, **k):
         n.append(1)
         return real(*a, **k)
 
-    monkeypatch.setattr(contin.simulate, "simulate", counted)
+    monkeypatch.setattr(contin.sweep, "simulate", counted)
     monkeypatch.setattr(contin.interrupt, "stop_requested", lambda: len(n) >= 2)
     r = invoke(*SWEEP, "--both", "-o", out, "--json")
     assert r.exit_code == 130, r.output
     obj = json.loads(r.stdout)
     assert obj["status"] == "interrupted" and "do not resume" in obj["message"]
     assert not out.exists()
-    d = contin.simulate.load_sweeps(partial_path(str(out)))
+    d = contin.sweep.load_sweeps(partial_path(str(out)))
     assert d["status"] == "interrupted" and list(d["runs"]) == ["up"]
     assert len(d["runs"]["up"]["values"]) == 2 and d["runs"]["up"]["interrupted"]
 
@@ -997,13 +1001,13 @@ def test_scan_real_signal_keeps_partial_and_resumes(tmp_path, sig, code):
                               lambda: os.path.exists(part), sig)
     assert rc == code, err
     assert "run the same command again" in err and not out.exists()
-    res = contin.scan.load_scan(part)
+    res = contin.scan_files.load_scan(part)
     assert 0 < res.done.sum() < res.done.size
     proc = _contin([*BIG_SCAN, "-o", out], tmp_path)
     o, e = proc.communicate(timeout=120)
     assert proc.returncode == 0, e
     assert out.exists() and not os.path.exists(part)
-    assert contin.scan.load_scan(str(out)).complete
+    assert contin.scan_files.load_scan(str(out)).complete
 
 
 def test_simulate_real_sigint_exits_at_once(tmp_path):

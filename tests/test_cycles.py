@@ -424,6 +424,9 @@ def test_branch_point_of_cycles_exact_and_switch(transverse_cycles):
     assert len(bpcs) == 1
     bpc = bpcs[0]
     assert bpc.params["mu"] == pytest.approx(MU_BPC, rel=1e-6)   # (converged: see below)
+    # the declared symmetry x5 -> -x5 holds on the cycle at the BPC (x5 = 0): the pitchfork of
+    # cycles breaks it (Problem.symmetry)
+    assert bpc.data["symmetric_cycle"] is True
     assert not types(po) & {"PD", "LPC"}
     # stable below the BPC, one real multiplier exp((mu − MU_BPC) 2π) above 1 after it
     assert np.all(po.stable[po.values < MU_BPC - 1e-6])

@@ -6,11 +6,11 @@ from typing import List, Optional
 
 import typer
 
-from .common import (COLUMNS_OPTION, DS_MAX_OPTION, DS_MIN_OPTION, DS_OPTION, JSON_OPTION,
-                     MAX_STEPS_OPTION, _PROBLEM_OPTION, QUIET_OPTION, SET_OPTION, _TRUST_OPTION,
-                     VERBOSE_OPTION, app, _check_out, _enable_cache, examples, _finish, _guard,
-                     _load_start, _parse_direction, _parse_sets, _parse_window, _parse_x0,
-                     _progress, _settings, _state_vector)
+from .common import (COLUMNS_OPTION, DS_MAX_OPTION, DS_MIN_OPTION, DS_OPTION, EVENT_OPTION,
+                     JSON_OPTION, MAX_STEPS_OPTION, _PROBLEM_OPTION, QUIET_OPTION, SET_OPTION,
+                     _TRUST_OPTION, VERBOSE_OPTION, app, _check_out, _enable_cache, examples,
+                     _finish, _guard, _load_start, _parse_direction, _parse_events, _parse_sets,
+                     _parse_window, _parse_x0, _progress, _settings, _state_vector)
 
 from ..tables import check_columns
 
@@ -38,6 +38,7 @@ def eq_cmd(
     max_steps: Optional[int] = MAX_STEPS_OPTION,
     direction: Optional[str] = typer.Option(None, "--direction", help=_DIRECTION_HELP),
     columns: Optional[str] = COLUMNS_OPTION,
+    event: Optional[List[str]] = EVENT_OPTION,
     quiet: bool = QUIET_OPTION,
     verbose: bool = VERBOSE_OPTION,
     resume: bool = typer.Option(False, "--resume", help="continue the run in the -o file "
@@ -63,6 +64,7 @@ def eq_cmd(
     if start is not None and sets:
         start.params = {**start.params, **sets}
     check_columns("equilibria", columns, [param], prob.state_names)
+    events = _parse_events(event, prob, cycle=False)
     x = _state_vector(prob, _parse_x0(x0))
     settings = _settings(ds, ds_max, ds_min, max_steps, _parse_direction(direction))
     old = None
@@ -79,7 +81,7 @@ def eq_cmd(
     with _progress("eq", quiet or as_json, param, p0, stop, prob.units, verbose,
                    settings.max_steps) as prog:
         branch = equilibria(prob, param, stop, start=start, settings=settings, x0=x,
-                            on_point=prog.on_point, output=out, resume=old)
+                            on_point=prog.on_point, output=out, resume=old, events=events)
     _finish(branch, as_json, columns, quiet)
 
 
@@ -95,11 +97,17 @@ def _shooting(segments, steps, method, linear, amplitude, max_period):
 @app.command("po", epilog=examples(
     "contin po eq.h5:H1 --stop 200 -o po.h5        # hunting cycles from H1 to their fold (LPC)",
     "contin po beq.h5:h1 --stop 170 --window v=30:200 --columns label,v,frequency,"
-    "amplitude:y_w1,multipliers -o bpo.h5"))
+    "amplitude:y_w1,multipliers -o bpo.h5",
+    "contin po bautin --x0 0.9,0 --period 6.28 --param beta1 --stop -0.3 --set beta2=1   "
+    "# from an orbit of your own",
+    "contin po traj.h5 --param v --stop 150 -o po.h5   # from a simulation that settled on a "
+    "cycle"))
 @_guard
 def po_cmd(
     start_from: str = typer.Argument(..., help="FILE:LABEL of an H point (equilibrium branch) or "
-                                     "a PD/BPC point (cycle branch)"),
+                                     "a PD/BPC point (cycle branch); or a simulation file "
+                                     "(contin simulate -o traj.h5) that settled on a cycle; or "
+                                     "a PROBLEM with --x0 and --period"),
     stop: float = typer.Option(..., "--stop", help="parameter value where the branch ends"),
     param: Optional[str] = typer.Option(None, "--param", "-p", help="continued parameter "
                                         "(default: that of the saved branch)"),
@@ -119,6 +127,13 @@ def po_cmd(
                                             "the parameter starts in (from a BPC: the side of "
                                             "the pitchfork)"),
     store_orbits: int = typer.Option(8, "--store-orbits", min=0, help="orbits kept for plots"),
+    x0: Optional[str] = typer.Option(None, "--x0", help="with a PROBLEM: a state on the cycle, n "
+                                     "comma-separated numbers or NAME=VALUE,... over the "
+                                     "problem's x0"),
+    period: Optional[float] = typer.Option(None, "--period", help="with a PROBLEM: the cycle's "
+                                           "period (time units)"),
+    set_: Optional[List[str]] = SET_OPTION,
+    event: Optional[List[str]] = EVENT_OPTION,
     window: Optional[str] = typer.Option(None, "--window", help="NAME=LO:HI: the branch also "
                                          "ends where the parameter NAME (the continued one) "
                                          "leaves this interval (default: the start-stop "
@@ -136,11 +151,12 @@ def po_cmd(
     problem: Optional[str] = _PROBLEM_OPTION,
     trust: bool = _TRUST_OPTION,
 ):
-    """Continue periodic orbits from a Hopf point, or switch at PD / BPC; detect LPC, PD, NS,
-    BPC and GR (grazing of a switching surface). FILE:LABEL may be given as - with --resume."""
+    """Continue periodic orbits from a Hopf point, switch at PD / BPC, or start from an orbit of
+    your own (a PROBLEM with --x0 and --period, or a simulation file); detect LPC, PD, NS, BPC and
+    GR (grazing of a switching surface). FILE:LABEL may be given as - with --resume."""
     _check_out(out)
     _enable_cache()
-    from ..curves import cycles
+    from ..curves import cycles, cycles_from_orbit
     from ..errors import InputError
 
     settings = _settings(ds, ds_max, ds_min, max_steps, _parse_direction(direction))
@@ -159,17 +175,77 @@ def po_cmd(
                             on_point=prog.on_point, output=out)
         _finish(branch, as_json, columns, quiet)
         return
-    sp = _load_start(start_from, problem, trust)
     sh = _shooting(segments, steps, method, linear, amplitude, max_period)
-    p = param or sp.param
+    kind, start = _po_start(start_from, problem, trust, x0, period, param, set_)
+    if kind == "point":
+        sp = start
+        p, prob, p0 = param or sp.param, sp.problem, sp.params.get(param or sp.param, 0.0)
+    else:
+        prob, x_start, T, params, reason = start
+        p, p0 = param, params[param]
     win = _parse_window(window, p)
-    check_columns("cycles", columns, [p], sp.problem.state_names)
-    units = getattr(sp.problem, "units", {})
-    with _progress("po", quiet or as_json, p, sp.params.get(p, 0.0), stop, units, verbose,
+    check_columns("cycles", columns, [p], prob.state_names)
+    events = _parse_events(event, prob, cycle=True)
+    units = getattr(prob, "units", {})
+    with _progress("po", quiet or as_json, p, p0, stop, units, verbose,
                    settings.max_steps) as prog:
-        branch = cycles(sp, stop, settings, param=param, shooting=sh, store_orbits=store_orbits,
-                        on_point=prog.on_point, output=out, window=win)
+        if kind == "point":
+            branch = cycles(sp, stop, settings, param=param, method=sh, store_orbits=store_orbits,
+                            on_point=prog.on_point, output=out, window=win, events=events)
+        else:
+            branch = cycles_from_orbit(prob, x_start, T, p, stop, settings, params=params,
+                                       method=sh, store_orbits=store_orbits,
+                                       on_point=prog.on_point, output=out, window=win,
+                                       events=events, reason=reason)
     _finish(branch, as_json, columns, quiet)
+
+
+def _po_start(spec, problem, trust, x0, period, param, sets):
+    """What ``contin po`` starts from: ``("point", SpecialPoint)`` for ``FILE.h5:LABEL`` (always
+    a file and a label), else ``("orbit", (problem, x0, period, params, reason))`` for a
+    simulation file ``traj.h5`` or a PROBLEM with ``--x0`` and ``--period``."""
+    import os
+
+    from ..errors import InputError
+    from ..problem import load_problem
+
+    head, sep, _ = spec.rpartition(":")
+    if sep and head.endswith(".h5"):
+        if x0 is not None or period is not None:
+            raise InputError("--x0 and --period start from an orbit of a PROBLEM; "
+                             f"{spec} already names a special point to start from")
+        return "point", _load_start(spec, problem, trust)
+    if param is None:
+        raise InputError("starting from an orbit, --param is required: the parameter to "
+                         "continue the cycles in")
+    overrides = _parse_sets(sets)
+    if spec.endswith(".h5"):
+        if x0 is not None or period is not None:
+            raise InputError(f"{spec} is a simulation file: its state and period are taken from "
+                             "it, so --x0 and --period do not apply")
+        if not os.path.exists(spec):
+            raise InputError(f"{spec} does not exist")
+        from ..classify import periodic_orbit
+        from ..problem import problem_for_file
+        from ..trajectory_files import load_trajectory
+
+        data = load_trajectory(spec)
+        prob = problem_for_file(data["identity"], spec, given=problem, trust_changed=trust)
+        guess = periodic_orbit(data)
+        params = {**guess.params, **overrides}
+        prob.check_param(param)
+        return "orbit", (prob, guess.x0, guess.period, params, guess.reason)
+    if x0 is None or period is None:
+        raise InputError(f"{spec!r} is neither FILE.h5:LABEL nor a simulation file (.h5): to "
+                         "start from an orbit of the problem give --x0 (a state on the cycle) "
+                         "and --period")
+    prob = load_problem(spec)
+    for k in overrides:
+        prob.check_param(k)
+    prob.check_param(param)
+    x = _state_vector(prob, _parse_x0(x0))
+    params = {**prob.params, **overrides}
+    return "orbit", (prob, x, period, params, None)
 
 
 def _curve_cmd(kind, start_from, param, stop, log, out, as_json, ds, ds_max, max_steps, quiet,

@@ -50,6 +50,12 @@ DS_MAX_OPTION = typer.Option(None, "--ds-max", help="largest arclength step")
 DS_MIN_OPTION = typer.Option(None, "--ds-min", help="smallest arclength step")
 MAX_STEPS_OPTION = typer.Option(None, "--max-steps", min=1, help="most steps")
 
+#: ``--event NAME=EXPR`` (contin.expressions: parsed against a whitelist, never run as code)
+EVENT_OPTION = typer.Option(None, "--event", help="NAME=EXPR: locate where EXPR changes sign "
+                            "(labels NAME1, NAME2, ...); EXPR of numbers, parameters, states, "
+                            "for cycles T and amplitude_STATE, + - * / **, abs, sqrt, min, max "
+                            "(repeatable)")
+
 #: ``--columns`` of the commands that print a branch's table (contin.tables)
 COLUMNS_OPTION = typer.Option(None, "--columns", help="comma-separated columns of the table of "
                               "special points, e.g. label,v,period,frequency,amplitude:y,"
@@ -125,6 +131,22 @@ def _guard(fn):
             raise typer.Exit(code)
 
     return wrapper
+
+
+def _parse_events(texts: Optional[List[str]], problem, cycle: bool) -> dict:
+    """``--event NAME=EXPR`` options as ``{NAME: Event}`` (names unique)."""
+    from ..curves.detect import BUILTIN_TYPES
+    from ..errors import InputError
+    from ..expressions import parse_event
+
+    out = {}
+    for text in texts or []:
+        ev = parse_event(text, params=problem.param_names, states=problem.state_names,
+                         cycle=cycle, builtin_types=BUILTIN_TYPES)
+        if ev.name in out:
+            raise InputError(f"--event {text!r}: the name {ev.name!r} is given twice")
+        out[ev.name] = ev
+    return out
 
 
 def _parse_sets(sets: Optional[List[str]]) -> dict:

@@ -23,6 +23,7 @@ from __future__ import annotations
 import math
 import warnings
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 
@@ -70,19 +71,29 @@ class CycleView:
     @property
     def x0(self) -> np.ndarray:
         c = self._curve
-        problem = c.problem
-        h, direction = problem.section if problem.section is not None else (
-            lambda x, p: problem.vector_field(x, p)[0], -1)
-        pdict = problem.param_dict(c.pvec_at(self._pt.u))
+        one, many, direction = _section_functions(c.problem)
+        pvec = jnp.asarray(c.pvec_at(self._pt.u))
         xs = self._trajectory()
-        vals = np.array([float(h(jnp.asarray(x), pdict)) for x in xs])
+        vals = np.asarray(many(jnp.asarray(xs), pvec))
         dt = self.T / (len(xs) - 1)
         for j in range(len(xs) - 1):
             a, b = vals[j], vals[j + 1]
             if a * b < 0 and (b - a) * direction > 0:
-                return _section_point(c.fns["f"], xs[j], xs[j + 1], dt, c.pvec_at(self._pt.u),
-                                      lambda x: float(h(jnp.asarray(x), pdict)), a, b)
+                return _section_point(c.fns["f"], xs[j], xs[j + 1], dt, pvec,
+                                      lambda x: float(one(jnp.asarray(x), pvec)), a, b)
         return np.full(c.n, np.nan)
+
+
+def _section_functions(problem):
+    """The problem's Poincaré section ``h(x, p)`` compiled, on one state and on many, and the
+    direction it is crossed in (the maxima of the first state when the problem has none)."""
+    def build():
+        h, direction = problem.section if problem.section is not None else (
+            lambda x, p: problem.vector_field(x, p)[0], -1)
+        one = lambda x, pv: jnp.asarray(h(x, problem.param_dict(pv)), dtype=float).reshape(())
+        return jax.jit(one), jax.jit(jax.vmap(one, in_axes=(0, None))), direction
+
+    return problem.cached("cycle_section", build)
 
 
 def _section_point(f, x_a, x_b, dt, pvec, h, ha, hb):
@@ -161,8 +172,13 @@ class CycleCurve(Curve):
 
     def _event_parts(self):
         names = self.problem.param_names
-        return event_singularities(self.events, lambda pt: (
-            CycleView(self, pt), dict(zip(names, (float(v) for v in self.pvec_at(pt.u))))))
+
+        def arguments(pt):
+            if "view" not in pt.info:  # one view per point: its orbit is integrated once
+                pt.info["view"] = CycleView(self, pt)
+            return pt.info["view"], dict(zip(names, (float(v) for v in self.pvec_at(pt.u))))
+
+        return event_singularities(self.events, arguments, self._data)
 
     # -- arguments ---------------------------------------------------------------------------
     def _set_ref(self, xr, pvec):

@@ -318,8 +318,9 @@ def cycles_from_orbit(problem, x0, period: float, param: str, stop: float, setti
         raise NumericalError(f"Newton's method converged onto an equilibrium, not a cycle, from "
                              f"the given state and period at {param}={p0:.10g}: give a state on "
                              "the cycle")
-    # the tangent's sense: towards the stop value
-    first.t = first.t * (1 if (req.stop - p0) * first.t[-1] >= 0 else -1)
+    # the tangent's sense: Settings(direction=...), else towards the stop value
+    sense = settings.direction if settings.direction is not None else (1 if req.stop > p0 else -1)
+    first.t = first.t * (1 if sense * first.t[-1] >= 0 else -1)
     curve.accept(first)
     curve.period0 = float(first.info["period"])
     span = abs(req.stop - p0)

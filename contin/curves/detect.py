@@ -85,9 +85,11 @@ def check_events(events) -> dict:
     return dict(events)
 
 
-def event_singularities(events: dict, arguments: Callable) -> tuple[dict, list]:
+def event_singularities(events: dict, arguments: Callable,
+                        data: Callable | None = None) -> tuple[dict, list]:
     """Test functions and singularities of user events; ``arguments(pt)`` gives ``(a, p)`` for
-    ``g(a, p)`` (the state or the cycle's view, and the parameter values by name). A value that
+    ``g(a, p)`` (the state or the cycle's view, and the parameter values by name); ``data(pt)``
+    what the curve stores with each of its special points (e.g. a cycle's period). A value that
     is not a finite number is no sign change (``nan``)."""
     tests, sings = {}, []
     for name, g in events.items():
@@ -102,8 +104,9 @@ def event_singularities(events: dict, arguments: Callable) -> tuple[dict, list]:
             return v
 
         def confirm(pt, value=value):
-            v = value(pt)
-            return {"value": v}, True
+            out = dict(data(pt)) if data is not None else {}
+            out["value"] = value(pt)
+            return out, True
 
         key = f"event:{name}"
         tests[key] = value
