@@ -283,15 +283,39 @@ class _Silent:
         pass
 
 
+@dataclass
+class HopfTypeStudy:
+    """The Hopf type across a second parameter: the Hopf curves (with l1 along them) and the LPC
+    curves over the subcritical stretch (``curves``), their GH points (``gh``), the limits of the
+    second parameter where the Hopf speed grows without bound (``hopf_limit``), a ``table`` of
+    rows (the second parameter, the Hopf speed, l1, the type, the LPC speed where there is one),
+    the ``files`` and the ``figure`` written. ``to_dict()`` is the CLI's ``--json``."""
+
+    problem: str
+    param: str
+    over: str
+    range: list
+    gh: list
+    hopf_limit: list
+    table: list
+    files: list
+    figure: str
+    units: dict
+    curves: list = field(default_factory=list, repr=False)
+
+    def to_dict(self) -> dict:
+        return {"problem": self.problem, "param": self.param, "over": self.over,
+                "range": list(self.range), "gh": [sp.to_dict() for sp in self.gh],
+                "hopf_limit": list(self.hopf_limit), "table": list(self.table),
+                "files": list(self.files), "figure": self.figure, "units": dict(self.units)}
+
+
 def hopf_type(problem, over: tuple, param: str = "v", stop: float = 400.0, *,
               params: dict | None = None, prefix: str | None = None,
-              figure: str | None = None) -> dict:
-    """Sub- vs supercritical hunting across a second parameter ``over = (name, lo, hi)``.
-
-    Returns ``{"problem", "param", "over", "range", "gh", "hopf_limit", "table", "files",
-    "figure", "units"}``: the Hopf curves to ``lo`` and ``hi`` with l1 along them, their GH
-    points, the LPC curves over the subcritical stretch (``table`` rows: the second parameter,
-    the Hopf speed, l1, the type and the LPC speed where there is one)."""
+              figure: str | None = None) -> HopfTypeStudy:
+    """Sub- vs supercritical hunting across a second parameter ``over = (name, lo, hi)``: the
+    Hopf curves to ``lo`` and ``hi`` with l1 along them, their GH points, the LPC curves over the
+    subcritical stretch. Returns a :class:`HopfTypeStudy`."""
     from .curves import cycles, equilibria, hopf_curve, lpc_curve
     from .io import check_prefix
     from .plot import plot_curves
@@ -350,6 +374,5 @@ def hopf_type(problem, over: tuple, param: str = "v", stop: float = 400.0, *,
                     row[f"{param}_lpc"] = float(np.interp(p2v, P[k, 1], P[k, 0]))
             rows.append(row)
     rows.sort(key=lambda r: r[name])
-    return {"problem": prob.name, "param": param, "over": name, "range": [lo, hi],
-            "gh": [sp.to_dict() for sp in gh], "hopf_limit": limits, "table": rows,
-            "files": files, "figure": fig, "units": dict(prob.units)}
+    return HopfTypeStudy(prob.name, param, name, [lo, hi], gh, limits, rows, files, fig,
+                         dict(prob.units), curves + lpcs)

@@ -65,7 +65,7 @@ def hopf_type_cmd(
     from ..workflows import hopf_type
 
     result = hopf_type(problem, _parse_over(over), param, stop, params=_parse_sets(set_),
-                       prefix=prefix, figure=figure)
+                       prefix=prefix, figure=figure).to_dict()
     if as_json:
         from ..branch import _jsonable
 
