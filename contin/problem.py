@@ -58,6 +58,10 @@ class Problem:
     units : optional ``{name: unit}`` for parameters and states, and ``"t"`` for time (e.g.
         ``{"v": "m/s", "kx": "N/m", "y": "m", "t": "s"}``): shown in tables, JSON, files and plot
         axes (:mod:`contin.units`; contin never converts, the numbers are in these units).
+    motion_label : optional callable ``(motion, trajectory) -> dict``: the problem's own labels
+        of a periodic motion found by simulation (``contin.classify.classify`` calls it with the
+        :class:`~contin.classify.Motion` and the :class:`~contin.simulate.Trajectory`; e.g. the
+        bogie's n-p-q per wheelset), kept in ``Motion.label`` and the scan maps.
     """
 
     def __init__(
@@ -75,6 +79,7 @@ class Problem:
         bounds_note: str = "",
         param_bounds: Mapping[str, tuple[float, float, str]] | None = None,
         units: Mapping[str, str] | None = None,
+        motion_label: Callable | None = None,
     ):
         require_x64()
         if not callable(vector_field):
@@ -125,6 +130,10 @@ class Problem:
 
         self.units = check_units(units, tuple(self.params) + self.state_names)
         self.description = description
+        if motion_label is not None and not callable(motion_label):
+            raise InputError("Problem: motion_label must be a callable "
+                             "(motion, trajectory) -> dict")
+        self.motion_label = motion_label
         self.source: str | None = None  # how it was loaded (file, module:attr, built-in name)
         # what a file records of it (never code): see `identity` and docs/reliability.md
         self.identity: dict = {"kind": "python", "name": self.name}

@@ -107,17 +107,17 @@ class Motion:
 
     ``type``: ``"equilibrium"``, ``"periodic"`` or ``"unidentified"``; ``n``: period count on the
     section (periodic only); ``period``: time of ``n`` returns; ``impacts``: {surface: entering
-    crossings per ``n`` periods} (per the last window for the other types: crossings per unit
-    time are in ``data``); ``label``: the problem's own notation (the bogie's n-p-q per
-    wheelset); ``hint``: for unidentified motion, ``"chaotic"``, ``"quasi-periodic"``,
-    ``"converging"`` (still approaching an attractor: lengthen the transient),
-    ``"transient"`` (not settled: a planar motion that is neither an equilibrium nor a cycle,
-    or one whose extent still drifts), ``"no-returns"`` (the trajectory does not cross the
+    crossings per ``n`` periods} (per the last window for the other types: crossings per unit time
+    are in ``data``); ``label``: the problem's own notation (``Problem.motion_label``, e.g. the
+    bogie's n-p-q per wheelset); ``hint``: for unidentified motion, ``"chaotic"``,
+    ``"quasi-periodic"``, ``"converging"`` (still approaching an attractor: lengthen the
+    transient), ``"transient"`` (not settled: a planar motion that is neither an equilibrium nor a
+    cycle, or one whose extent still drifts), ``"no-returns"`` (the trajectory does not cross the
     section), ``"too-short"`` (fewer than ``min_returns`` returns: lengthen ``t_end``) or
-    ``"failed"`` (the run did not finish); ``lyapunov``: the largest Lyapunov exponent
-    estimate (1/time unit) where computed; ``suggestion``: what to change for a motion that has
-    not settled or is too short to tell (hints ``"transient"``, ``"converging"``,
-    ``"too-short"``), one line in the CLI's option names; ``data``: residuals and the
+    ``"failed"`` (the run did not finish); ``lyapunov``: the largest Lyapunov exponent estimate
+    (1/time unit) where computed; ``suggestion``: what to change for a motion that has not settled
+    or is too short to tell (hints ``"transient"``, ``"converging"``, ``"too-short"``), one line in
+    the CLI's option names; ``data``: residuals and the
     like."""
 
     type: str
@@ -618,21 +618,6 @@ def _message(problem, stat, t_reached, x_end, xs, K, settings) -> str:
 
 # -- classification ----------------------------------------------------------------------------
 
-def _npq_bogie(motion: Motion, traj: Trajectory) -> dict:
-    """The seed's n-p-q per wheelset: n section returns, p left-flange (y_wi > 0) and q
-    right-flange (y_wi < 0) contacts per n returns."""
-    t0, t1 = motion.data["window"]
-    out = {}
-    for i in (1, 2):
-        imp = traj.impacts[f"flange_{i}"]
-        sel = (imp.t >= t0) & (imp.t < t1)
-        y = imp.x[sel, traj.problem.state_names.index(f"y_w{i}")]
-        c = motion.data["cycles"]
-        p, q = np.sum(y > 0) / c, np.sum(y < 0) / c
-        out[f"wheelset_{i}"] = f"{motion.n}-{_num(p)}-{_num(q)}"
-    return out
-
-
 def _num(v):
     r = round(float(v))
     return int(r) if abs(v - r) < 1e-9 else float(v)
@@ -772,9 +757,7 @@ def classify(traj: Trajectory, *, tol: float | None = None, max_period: int = 32
                 counts[name] = _num(np.sum((it >= t0) & (it < t1)) / cycles)
             data.update(residual=r, window=(t0, t1), cycles=cycles)
             mo = Motion("periodic", n=n, period=period, impacts=counts, data=data)
-            label_fn = getattr(problem, "motion_label", None)
-            if label_fn is None and problem.name == "wang_bogie":
-                label_fn = _npq_bogie
+            label_fn = getattr(problem, "motion_label", None)   # Problem(motion_label=...)
             if label_fn is not None:
                 mo.label = label_fn(mo, traj)
             return mo

@@ -70,7 +70,8 @@ Values the seed does not give (each a parameter, so ``--set`` changes it):
 Switching surfaces: ``flange_1``, ``flange_2`` (``|y_wi| − η``) and the creep saturation
 switches ``saturation_1L`` … ``saturation_2R`` (``β − 3``, where ε(β) changes formula).
 Outside the contact table the field is NaN (no silent extrapolation) and branches stop there
-(``bounds``).
+(``bounds``).  A cycle found by simulation is labelled with the seed's n-p-q per wheelset
+(``motion_label``, :func:`npq_labels`).
 """
 
 from __future__ import annotations
@@ -162,6 +163,24 @@ class Contacts:
         return Fy_w, Mz_w, phw, dphw, beta
 
 
+def npq_labels(motion, traj) -> dict:
+    """The seed's n-p-q per wheelset of a periodic motion (the problem's ``motion_label``):
+    n section returns, p left-flange (y_wi > 0) and q right-flange (y_wi < 0) contacts per n
+    returns, counted over the window the classification checked."""
+    from contin.simulate import _num as as_count
+
+    t0, t1 = motion.data["window"]
+    c = motion.data["cycles"]
+    out = {}
+    for i in (1, 2):
+        imp = traj.impacts[f"flange_{i}"]
+        sel = (imp.t >= t0) & (imp.t < t1)
+        y = imp.x[sel, traj.problem.state_names.index(f"y_w{i}")]
+        p, q = as_count((y > 0).sum() / c), as_count((y < 0).sum() / c)
+        out[f"wheelset_{i}"] = f"{motion.n}-{p}-{q}"
+    return out
+
+
 def make(table: ContactTable | None = None, name: str = "wang_bogie") -> Problem:
     """The bogie with a contact table (default: the shipped wide-gauge S1002/UIC60 table)."""
     table = table or ContactTable.from_csv(DEFAULT_TABLE, smooth=DEFAULT_SMOOTH)
@@ -224,7 +243,8 @@ def make(table: ContactTable | None = None, name: str = "wang_bogie") -> Problem
                       "ds": (0.0, math.inf, "half the lateral secondary-spring distance, m"),
                       "lt": (0.0, math.inf, "half the wheelbase, m")},
         description="Wang, Ma & Zhang (2024) 7-DOF bogie: S1002/UIC60 contact, Kalker + "
-                    "Shen-Hedrick-Elkins creep, flange dead band 9.1 mm")
+                    "Shen-Hedrick-Elkins creep, flange dead band 9.1 mm",
+        motion_label=npq_labels)
     prob.contacts = contacts
     return prob
 

@@ -434,7 +434,7 @@ def test_motion_label_hook(deadband_run):
     try:
         d = classify(deadband_run).to_dict()
     finally:
-        del deadband_run.problem.motion_label
+        deadband_run.problem.motion_label = None
     assert d["label"] == {"wall": "1-1-1"}
 
 
