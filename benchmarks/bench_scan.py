@@ -104,8 +104,9 @@ def bench_problem(name, cells, t_end, dt, n_base, np_field=None):
     import jax.numpy as jnp
 
     from contin.problem import load_problem
-    from contin.simulate import _default_section, _initial_state, _surfaces_fn, classify, \
-        simulate, simulate_batch
+    from contin.classify import classify
+    from contin.simulate import _default_section, _surfaces_fn, simulate, simulate_batch
+    from contin.simulation_inputs import initial_state
 
     P = load_problem(name)
     n_steps = int(math.ceil(t_end / dt - 1e-9))
@@ -136,7 +137,7 @@ def bench_problem(name, cells, t_end, dt, n_base, np_field=None):
         pr = P.with_params(**p)
         pv = np.asarray(pr.param_vector(), float)
         pvj = jnp.asarray(pv) if np_field is None else pr.params
-        x0v = _initial_state(P, x0)
+        x0v = initial_state(P, x0)
         f(x0v, pvj), g(x0v, jnp.asarray(pv))                        # compile the jitted parts
         gg = (lambda x, _p, pv=jnp.asarray(pv): g(x, pv))
         tb, (xe, nc) = _time(lambda: numpy_rk4_events(f, gg, x0v, pvj, dt, n_steps))

@@ -287,7 +287,7 @@ def _section_state(data: dict, i: int) -> int:
 def plot_sweep(data: dict, branches=(), path: str | None = None, state: str | None = None,
                title: str | None = None, *, x: str | None = None,
                measure: str | None = None):
-    """A sweep diagram from :func:`contin.simulate.load_sweeps`: (a) the amplitude ``max |x|``
+    """A sweep diagram from :func:`contin.sweep.load_sweeps`: (a) the amplitude ``max |x|``
     of ``state`` per value, with the continuation ``branches`` (equilibria and cycles of the
     same problem and parameter) overlaid, stable solid and unstable dashed; (b) the Poincaré
     section points of ``state`` (where the section is ``state = 0``, of the next state: ``dy``

@@ -1,12 +1,12 @@
 """Two-parameter scans by brute-force simulation (design.md: ``simulate / sweep / scan``).
 
 A grid over two parameters ``x`` (columns) and ``y`` (rows); every cell is simulated with
-:func:`contin.simulate.simulate` and classified with :func:`contin.simulate.classify`, and its
+:func:`contin.simulate.simulate` and classified with :func:`contin.classify.classify`, and its
 motion type, period count, impacts per ``n`` periods and largest impact velocity per switching
 surface are recorded.
 
 * ``mode="rows"`` (the seed's way): each row (one value of ``y``) is a speed sweep in ``x`` with
-  the final state carried over to the next value (:func:`contin.simulate.sweep`'s rule: a tiny
+  the final state carried over to the next value (:func:`contin.sweep.sweep`'s rule: a tiny
   kick, a restart from ``x0`` after a failed cell).  A row is sequential by nature, so a chunk is
   a set of whole rows.
 * ``mode="cells"``: every cell starts from the same ``x0``; a chunk is a set of cells.
@@ -68,8 +68,10 @@ from .errors import InputError
 from .io import (RunOutput, atomic_h5, check_output, dataset, json_list, open_h5, reading,
                  str_attr)
 from .problem import Problem, load_problem
-from .simulate import (_num, _positive, check_kick, check_settings, check_times, classify,
-                       problem_identity, simulate, simulate_batch)
+from .classify import as_count, classify
+from .simulate import simulate, simulate_batch
+from .simulation_inputs import check_kick, check_settings, check_times, initial_state, positive
+from .trajectory_files import problem_identity
 
 #: ``format_version`` of the scan files this contin writes (and the newest it reads)
 SCAN_FORMAT = 2
@@ -192,7 +194,7 @@ class ScanResult:
                     if lab is not None and k in lab:
                         c = str(lab[k])
                     else:
-                        imp = [f"{s} {_num(self.impacts[iy, ix, j])}"
+                        imp = [f"{s} {as_count(self.impacts[iy, ix, j])}"
                                for j, s in enumerate(self.surfaces)
                                if self.impacts[iy, ix, j] > 0]
                         c = f"P{int(self.n[iy, ix])}" + (f" ({', '.join(imp)})" if imp else "")
@@ -278,8 +280,6 @@ def _axis(problem: Problem, spec, which: str):
 
 def _resolve(problem, x, y, t_end, transient, mode, direction, x0, params, simulate_kw,
              classify_kw, kick):
-    from .simulate import _initial_state
-
     xa, xv = _axis(problem, x, "x")
     ya, yv = _axis(problem, y, "y")
     if xa[0] == ya[0]:
@@ -303,7 +303,7 @@ def _resolve(problem, x, y, t_end, transient, mode, direction, x0, params, simul
     settings = {k: v for k, v in (simulate_kw or {}).items() if k != "section"}
     check_settings(**settings, who="scan: ")
     kick = check_kick(kick, "scan: ")
-    x0v = _initial_state(base, x0)
+    x0v = initial_state(base, x0)
     definition = {
         "problem": problem.name, "params": {k: float(v) for k, v in base.params.items()
                                             if k not in (xa[0], ya[0])},
@@ -688,7 +688,7 @@ def scan(problem, x=("v", 0.0, 1.0, 2), y=("mu", 0.0, 1.0, 2), *, t_end: float,
         chunk = (8 if batched else 1) if mode == "rows" else 32
     if isinstance(chunk, bool) or not isinstance(chunk, (int, np.integer)) or chunk < 1:
         raise InputError(f"scan: chunk must be a whole number >= 1, got {chunk!r}")
-    timeout = _positive(timeout, "timeout (seconds a scheduler has to answer)", "scan: ")
+    timeout = positive(timeout, "timeout (seconds a scheduler has to answer)", "scan: ")
     if n_workers is not None and (isinstance(n_workers, bool) or not isinstance(
             n_workers, (int, np.integer)) or n_workers < 1):
         raise InputError(f"scan: n_workers must be a whole number >= 1, got {n_workers!r}")

@@ -1,5 +1,7 @@
-"""Brute-force simulation: trajectories, Poincaré sections, impacts on switching surfaces, and the
-classification of the motion they settle on (design.md, ``contin simulate``).
+"""Brute-force simulation: trajectories, their Poincaré sections and the impacts on switching
+surfaces (design.md, ``contin simulate``).  What motion a trajectory settles on is
+:mod:`contin.classify`; sweeps of one parameter are :mod:`contin.sweep`; trajectory files are
+:mod:`contin.trajectory_files`.
 
 One mechanism records everything: the problem's switching surfaces and the Poincaré section
 ``h(x, p) = 0`` are stacked into one surface function, and the integrator
@@ -8,11 +10,11 @@ RK4 as in the seeds) steps exactly onto each of their zero sets and records the 
 state, direction).  Stepping onto a section that is not a non-smoothness is harmless.
 
 >>> import contin
->>> from contin.simulate import simulate, classify
+>>> from contin.simulate import simulate
 >>> traj = simulate(contin.load_problem("lorenz"), 60.0, params={"r": 28.0},
 ...                 x0=[1.0, 1.0, 20.0], transient=20.0)            # doctest: +SKIP
->>> classify(traj).to_dict()                                        # doctest: +SKIP
-{'type': 'unidentified', 'n': None, 'period': None, 'impacts': {}, 'hint': 'chaotic', ...}
+>>> traj.status, traj.section_points.shape[1]                       # doctest: +SKIP
+('completed', 3)
 
 Compilation: one compiled integrator per problem and settings (method, number of recorded
 events, number of output samples, section), cached on the problem (``Problem.cached``) and shared
@@ -25,7 +27,6 @@ from __future__ import annotations
 
 import collections
 import dataclasses
-import json
 import math
 from typing import Callable, Mapping
 
@@ -33,10 +34,10 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .errors import InputError, NumericalError
+from .errors import InputError
 from .integrate import solve, trajectory, trajectory_batched
-from .io import dataset, json_list, str_attr
 from .problem import Problem, load_problem
+from .simulation_inputs import check_settings, check_times, initial_state
 
 #: traces of the compiled integrators, per problem name (tests count recompilations with it)
 TRACES: collections.Counter = collections.Counter()
@@ -99,49 +100,6 @@ class Trajectory:
     def ok(self) -> bool:
         """The run reached ``t_end`` with every crossing recorded (``status == "completed"``)."""
         return self.status == "completed"
-
-
-@dataclasses.dataclass
-class Motion:
-    """Result of :func:`classify`.
-
-    ``type``: ``"equilibrium"``, ``"periodic"`` or ``"unidentified"``; ``n``: period count on the
-    section (periodic only); ``period``: time of ``n`` returns; ``impacts``: {surface: entering
-    crossings per ``n`` periods} (per the last window for the other types: crossings per unit time
-    are in ``data``); ``label``: the problem's own notation (``Problem.motion_label``, e.g. the
-    bogie's n-p-q per wheelset); ``hint``: for unidentified motion, ``"chaotic"``,
-    ``"quasi-periodic"``, ``"converging"`` (still approaching an attractor: lengthen the
-    transient), ``"transient"`` (not settled: a planar motion that is neither an equilibrium nor a
-    cycle, or one whose extent still drifts), ``"no-returns"`` (the trajectory does not cross the
-    section), ``"too-short"`` (fewer than ``min_returns`` returns: lengthen ``t_end``) or
-    ``"failed"`` (the run did not finish); ``lyapunov``: the largest Lyapunov exponent estimate
-    (1/time unit) where computed; ``suggestion``: what to change for a motion that has not settled
-    or is too short to tell (hints ``"transient"``, ``"converging"``, ``"too-short"``), one line in
-    the CLI's option names; ``data``: residuals and the
-    like."""
-
-    type: str
-    n: int | None = None
-    period: float | None = None
-    impacts: dict = dataclasses.field(default_factory=dict)
-    label: dict | None = None
-    hint: str | None = None
-    lyapunov: float | None = None
-    data: dict = dataclasses.field(default_factory=dict)
-    suggestion: str | None = None
-
-    def to_dict(self) -> dict:
-        """The ``"motion"`` object of ``contin simulate --json`` (design.md, contract 3)."""
-        d = {"type": self.type, "n": self.n, "period": self.period, "impacts": dict(self.impacts)}
-        if self.label is not None:
-            d["label"] = dict(self.label)
-        if self.hint is not None:
-            d["hint"] = self.hint
-        if self.lyapunov is not None:
-            d["lyapunov"] = self.lyapunov
-        if self.suggestion is not None:
-            d["suggestion"] = self.suggestion
-        return d
 
 
 # -- compiled integrators ----------------------------------------------------------------------
@@ -216,97 +174,6 @@ def _compiled(problem: Problem, method: str, K: int, n_out: int, h: Callable,
 
 # -- simulate ----------------------------------------------------------------------------------
 
-def _initial_state(problem: Problem, x0) -> np.ndarray:
-    base = np.array(problem.x0, dtype=float)
-    if x0 is None:
-        return base
-    if isinstance(x0, Mapping):
-        for k, v in x0.items():
-            if k not in problem.state_names:
-                raise InputError(f"x0: unknown state {k!r} for problem {problem.name!r}; its "
-                                 f"states are: {', '.join(problem.state_names)}")
-            base[problem.state_names.index(k)] = float(v)
-        x = base
-    else:
-        try:
-            x = np.asarray(x0, dtype=float).ravel()
-        except (TypeError, ValueError):
-            raise InputError(f"x0: {x0!r} is not a list of numbers") from None
-    if x.shape != (problem.n,):
-        raise InputError(f"x0 has {x.size} components; problem {problem.name!r} has "
-                         f"{problem.n} states ({', '.join(problem.state_names)})")
-    if not np.all(np.isfinite(x)):
-        raise InputError(f"x0 contains non-finite values {x.tolist()}")
-    bad = problem.outside_bounds(x, x)
-    if bad:
-        raise InputError(f"x0 is outside the range where {problem.name} is defined: {bad}")
-    return x
-
-
-def check_times(t_end, transient, who: str = "") -> tuple[float, float]:
-    """``(t_end, transient)`` as floats, or an InputError: ``t_end > 0``, ``0 <= transient <
-    t_end`` (``who`` prefixes the message, e.g. ``"scan: "``)."""
-    try:
-        t_end, transient = float(t_end), float(transient)
-    except (TypeError, ValueError):
-        raise InputError(f"{who}t_end and transient must be numbers") from None
-    if not (math.isfinite(t_end) and t_end > 0):
-        raise InputError(f"{who}t_end must be a finite time > 0, got {t_end}")
-    if not (math.isfinite(transient) and 0 <= transient < t_end):
-        raise InputError(f"{who}transient must be in [0, t_end) = [0, {t_end:g}), got "
-                         f"{transient}")
-    return t_end, transient
-
-
-def _positive(value, name: str, who: str = "", what: str = "number") -> float:
-    """``value`` as a float if it is a finite number > 0, else an InputError naming ``name``."""
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise InputError(f"{who}{name} must be a {what} > 0, got {value!r}") from None
-    if not (math.isfinite(v) and v > 0):
-        raise InputError(f"{who}{name} must be a finite {what} > 0, got {v:g}")
-    return v
-
-
-def _whole(value, name: str, least: int, who: str = "") -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < least:
-        raise InputError(f"{who}{name} must be a whole number >= {least}, got {value!r}")
-    return int(value)
-
-
-def check_kick(kick, who: str = "") -> float:
-    """The relative kick given to a carried-over state: a finite number >= 0."""
-    try:
-        kick = float(kick)
-    except (TypeError, ValueError):
-        raise InputError(f"{who}kick must be a number >= 0, got {kick!r}") from None
-    if not (math.isfinite(kick) and kick >= 0):
-        raise InputError(f"{who}kick must be a finite number >= 0, got {kick:g}")
-    return kick
-
-
-def check_settings(method: str = "dopri5", dt=None, rtol=1e-9, atol=1e-12, max_events=4096,
-                   n_samples=2001, max_steps=1_000_000, who: str = "") -> dict:
-    """The integration settings of :func:`simulate` checked (an InputError naming the first
-    bad one): ``method`` ``"dopri5"`` or ``"rk4"``; ``dt`` a finite step > 0, required by
-    ``"rk4"`` (and checked whenever given); ``rtol``, ``atol`` finite and > 0; ``max_events``,
-    ``max_steps`` >= 1 and ``n_samples`` >= 2 whole numbers.  Returns them normalised.
-    Called before any work by :func:`simulate`, :func:`sweep` and :func:`contin.scan.scan`."""
-    if method not in ("dopri5", "rk4"):
-        raise InputError(f"{who}method must be 'dopri5' (adaptive) or 'rk4' (fixed step dt), "
-                         f"got {method!r}")
-    if dt is not None:
-        dt = _positive(dt, "dt (the RK4 step)", who, "time step")
-    elif method == "rk4":
-        raise InputError(f"{who}method 'rk4' needs a fixed step: give dt > 0 (--dt)")
-    rtol, atol = _positive(rtol, "rtol", who), _positive(atol, "atol", who)
-    return dict(method=method, dt=dt, rtol=rtol, atol=atol,
-                max_events=_whole(max_events, "max_events", 1, who),
-                n_samples=_whole(n_samples, "n_samples", 2, who),
-                max_steps=_whole(max_steps, "max_steps", 1, who))
-
-
 def _setup(problem, t_end, transient, method, dt, rtol, atol, section, max_events, n_samples,
            max_steps) -> dict:
     """Validate the settings shared by :func:`simulate` and :func:`simulate_batch`."""
@@ -362,7 +229,7 @@ def simulate(problem, t_end: float, *, params: Mapping[str, float] | None = None
                 n_samples, max_steps)
     t_end, transient, fns, K, n_out, ts = (st[k] for k in ("t_end", "transient", "fns", "K",
                                                           "n_out", "ts"))
-    x0 = _initial_state(problem, x0)
+    x0 = initial_state(problem, x0)
     pvec = jnp.asarray(problem.param_vector(), dtype=jnp.float64)
     k_sec = len(problem.surface_names)
     T_main = t_end - transient
@@ -467,7 +334,7 @@ def simulate_batch(problem, t_end: float, cells, *, transient: float = 0.0, dt: 
     for params, x0 in cells:
         pr = problem.with_params(**dict(params)) if params else problem
         probs.append(pr)
-        X0.append(_initial_state(pr, x0))
+        X0.append(initial_state(pr, x0))
         P.append(np.asarray(pr.param_vector(), dtype=float))
     X0, P = np.array(X0), np.array(P)
     B = len(cells) if batch is None else max(1, min(int(batch), len(cells)))
@@ -616,590 +483,25 @@ def _message(problem, stat, t_reached, x_end, xs, K, settings) -> str:
             f"{where}; the motion left the model (try other initial values or parameters)")
 
 
-# -- classification ----------------------------------------------------------------------------
-
-def _num(v):
-    r = round(float(v))
-    return int(r) if abs(v - r) < 1e-9 else float(v)
-
-
-def lyapunov(traj: Trajectory, *, time: float | None = None, interval: float | None = None,
-             d0: float = 1e-6, discard: float = 0.25) -> float:
-    """The largest Lyapunov exponent (1/time unit), Benettin's two-trajectory method from the
-    end of ``traj``: a neighbour at distance ``d0`` relative to the state's size (the larger of
-    ``‖x‖`` and the trajectory's extent; well above the integration error), both integrated
-    with the same compiled integrator (through the switching surfaces) over ``interval``
-    (default: the mean section return time, else ``time / 100``), the separation renormalised after each; the mean log growth rate over
-    ``time`` (default: the recorded time ``t_end - transient``, up to ``t_reached`` for an
-    interrupted run; at most 400 intervals) is the estimate, after a
-    further ``discard × time`` in which the separation aligns with the most unstable direction
-    (without it the projection of a random start biases short runs by ``ln κ / time``)."""
+def flow_map(traj: Trajectory, interval: float) -> Callable:
+    """``z -> φ(z, interval)``: the state ``interval`` time units on from ``z`` (an ``(n,)``
+    array), by the compiled integrator and settings of ``traj`` (through the switching
+    surfaces), at ``traj``'s parameters.  :func:`contin.classify.lyapunov` advances its two
+    trajectories with it."""
     ctx, settings = traj._ctx, traj.settings
-    end = traj.t_reached if traj.status == "interrupted" else traj.t_end
-    T = float(time) if time is not None else end - traj.transient
-    if interval is None:
-        st = traj.section_times
-        interval = float(np.mean(np.diff(st))) if len(st) > 2 else T / 100
-    n_int = max(1, min(400, int(round(T / interval))))
-    x = np.asarray(traj.x_end, dtype=float)
-    rng = np.random.default_rng(0)
-    v = rng.standard_normal(x.shape)
-    X = traj.x[np.all(np.isfinite(traj.x), axis=1)]
-    size = max(float(np.linalg.norm(x)),
-               float(np.linalg.norm(X.max(axis=0) - X.min(axis=0))) if len(X) else 0.0)
-    scale = d0 * (size if size > 0 else 1.0)
-    if not np.all(np.isfinite(x)):
-        raise NumericalError("lyapunov: the trajectory did not finish; nothing to start from")
-    y = x + scale * v / np.linalg.norm(v)
     fns, pvec = ctx["fns"], ctx["pvec"]
     if settings["method"] == "dopri5":
         ts = jnp.asarray(np.linspace(0.0, interval, ctx["n_out"]))
         tol = (jnp.asarray(settings["rtol"]), jnp.asarray(settings["atol"]),
                jnp.asarray(settings["max_steps"]))
-        adv = lambda z: np.asarray(fns["run"](jnp.asarray(z), jnp.asarray(interval), pvec, ts,
-                                              *tol)[0].x)
-    else:
-        nch = max(1, int(math.ceil(interval / (RK4_CHUNK * settings["dt"]))))
-        hs = jnp.asarray(interval / (nch * RK4_CHUNK))
+        return lambda z: np.asarray(fns["run"](jnp.asarray(z), jnp.asarray(interval), pvec, ts,
+                                               *tol)[0].x)
+    nch = max(1, int(math.ceil(interval / (RK4_CHUNK * settings["dt"]))))
+    hs = jnp.asarray(interval / (nch * RK4_CHUNK))
 
-        def adv(z):
-            z = jnp.asarray(z)
-            for _ in range(nch):
-                z = fns["run"](z, hs, pvec)[0][-1]
-            return np.asarray(z)
-    total, n_skip = 0.0, int(discard * n_int)
-    for i in range(n_int + n_skip):
-        x1, y1 = adv(x), adv(y)
-        d = float(np.linalg.norm(y1 - x1))
-        if not (np.isfinite(d) and d > 0):
-            raise NumericalError("lyapunov: the neighbouring trajectory failed (non-finite)")
-        if i >= n_skip:
-            total += math.log(d / scale)
-        x, y = x1, x1 + (y1 - x1) * (scale / d)
-    return total / (n_int * interval)
-
-
-def classify(traj: Trajectory, *, tol: float | None = None, max_period: int = 32,
-             repeats: int = 3,
-             eq_tol: float = 1e-5, eq_atol: float = 1e-9, lyap: bool = True,
-             lyap_tol: float = 0.1,
-             lyap_time: float | None = None, min_returns: int = 10,
-             drift_tol: float = 0.2) -> Motion:
-    """The motion ``traj`` settles on, from its section points after the transient.
-
-    * ``"equilibrium"``: the trajectory's extent (max − min over the last quarter of the output
-      grid, 2-norm over states) is at most ``eq_tol`` times its extent over the whole run, or at
-      most ``eq_atol`` (state units) — a motion that has died out.
-    * ``"periodic"`` with ``n``: the smallest ``n <= max_period`` with ``‖P_{k+n} − P_k‖ <= tol ·
-      A`` for the last ``max(n, repeats)`` section points (``A``: the trajectory's extent over
-      the last quarter of the output grid; ``tol`` defaults to 1e-6 after adaptive DOPRI5 and
-      to 1e-4 after fixed-step RK4, whose section points of a cycle wobble at the
-      discretisation error because the step grid drifts along the orbit — 3e-6 of the extent
-      for the bogie at dt = 5e-4 s, which a 1e-6 tolerance takes for a subharmonic),
-      ``period`` = mean time of ``n`` returns,
-      ``impacts`` = entering crossings per ``n`` returns over the checked window.
-    * else ``"unidentified"`` with a ``hint`` from the largest Lyapunov exponent ``λ`` (see
-      :func:`lyapunov`, skipped with ``lyap=False``) in units of the mean return time ``T_r``:
-      ``λ T_r > lyap_tol``: ``"chaotic"``; else section residuals ``‖P_{k+n} − P_k‖`` of some
-      period count ``n`` still falling (median of the second half < 0.1 × the first half) or
-      ``λ T_r < −lyap_tol``: ``"converging"``; else ``"quasi-periodic"``
-      (a closed curve of section points, or a cycle of period count > ``max_period``).
-    * ``"transient"`` replaces a chaotic or quasi-periodic hint where the motion has not
-      settled: always for a planar problem (``n == 2``: every contin problem is an autonomous
-      flow without resets, so by Poincaré–Bendixson a bounded planar motion settles on an
-      equilibrium or a cycle, or a set of them — neither chaos nor a torus), and for ``n > 2``
-      where the extent drifts (:func:`_drift`): the extents of four consecutive quarters of the
-      recorded samples change monotonically, by a factor over ``1 + drift_tol`` from the first
-      quarter to the last, at a rate at least half a positive ``λ`` (the exponent is then the
-      drift's, e.g. a slowly growing oscillation, not a sign of chaos).
-    A ``"transient"``, ``"converging"`` or ``"too-short"`` motion carries a ``suggestion``.
-    An interrupted run is classified on the part it recorded, as a shorter ``t_end`` would be.
-    """
-    if tol is None:
-        tol = 1e-4 if traj.settings.get("method") == "rk4" else 1e-6
-    problem = traj.problem
-    names = problem.surface_names
-    P, tP = traj.section_points, traj.section_times
-    X = traj.x[np.all(np.isfinite(traj.x), axis=1)]
-    if traj.status == "diverged" or len(X) < 4:
-        return Motion("unidentified", hint="failed", data={"message": traj.message})
-    q = X[-max(2, len(X) // 4):]
-    ext = lambda a: float(np.linalg.norm(a.max(axis=0) - a.min(axis=0)))
-    amp_end = ext(q)
-    amp_all = ext(np.vstack([X, traj.x0[None]]))
-    data = {"extent_end": amp_end, "extent": amp_all, "n_returns": int(len(P))}
-    if amp_end <= eq_tol * amp_all or amp_all == 0.0 or amp_end <= eq_atol:
-        return Motion("equilibrium", impacts={k: 0 for k in names}, data=data)
-    M = len(P)
-    A = amp_end        # the orbit's size now (a decaying spiral's section points converge too)
-    best = (np.inf, None)
-    trend = {}
-    for n in range(1, max_period + 1):
-        m = max(n, repeats)
-        if M < n + m:
-            break
-        d = np.linalg.norm(P[n:] - P[:-n], axis=1) / A
-        r = float(d[-m:].max())
-        half = len(d) // 2
-        if half >= m:
-            trend[n] = float(np.median(d[half:]) / max(np.median(d[:half]), 1e-300))
-        if r < best[0]:
-            best = (r, n)
-        if r <= tol:
-            k1 = M - 1
-            cycles = (m + n - 1) // n          # whole cycles in the checked window
-            k0 = k1 - cycles * n
-            t0, t1 = float(tP[k0]), float(tP[k1])
-            period = (t1 - t0) / cycles
-            counts = {}
-            for j, name in enumerate(names):
-                it = traj.impacts[name].t
-                counts[name] = _num(np.sum((it >= t0) & (it < t1)) / cycles)
-            data.update(residual=r, window=(t0, t1), cycles=cycles)
-            mo = Motion("periodic", n=n, period=period, impacts=counts, data=data)
-            label_fn = getattr(problem, "motion_label", None)   # Problem(motion_label=...)
-            if label_fn is not None:
-                mo.label = label_fn(mo, traj)
-            return mo
-    data["best_residual"], data["best_n"] = best
-    # not periodic: rates of impacts per unit time over the post-transient run
-    span = traj.t_reached - traj.transient
-    data["impact_rates"] = {k: len(traj.impacts[k].t) / span for k in names} if span > 0 else {}
-    if M < 2:
-        return Motion("unidentified", hint="no-returns", data=data)
-    if M < min_returns:
-        return Motion("unidentified", hint="too-short", data=data, suggestion=(
-            f"{M} section returns recorded, fewer than the {min_returns} needed to tell the "
-            "motion: raise --t-end"))
-    Tr = float(np.mean(np.diff(tP)))
-    data["return_time"] = Tr
-    lam = None
-    if lyap:
-        lam = lyapunov(traj, time=lyap_time)
-    falling = [n for n, v in trend.items() if v < 0.1]
-    if lam is not None and lam * Tr > lyap_tol:
-        # a clearly positive exponent wins over section residuals that happen to fall for
-        # some n (a trajectory settling on a cycle has an exponent <= 0)
-        hint = "chaotic"
-    elif falling or (lam is not None and lam * Tr < -lyap_tol):
-        hint = "converging"
-        if falling:
-            data["converging_n"] = falling[0]
-    else:
-        hint = "quasi-periodic"
-    why = None
-    if hint == "converging":
-        why = "it is still approaching an attractor"
-    elif problem.n == 2:
-        # Poincaré–Bendixson: no chaos, no torus in a planar autonomous flow
-        hint, why = "transient", ("by Poincaré–Bendixson a planar autonomous system settles "
-                                  "on an equilibrium or a cycle, and this one is on neither "
-                                  "yet")
-    else:
-        drift = _drift(traj, lam, drift_tol)
-        if drift is not None:
-            data["drift"] = drift
-            if drift["drifting"]:
-                hint = "transient"
-                why = (f"its extent still {'grows' if drift['rate'] > 0 else 'shrinks'} "
-                       f"steadily, at {drift['rate']:.3g} per time unit")
-    suggestion = (None if why is None else
-                  f"the motion has not settled: raise --t-end or --transient ({why})")
-    return Motion("unidentified", hint=hint, lyapunov=lam, data=data, suggestion=suggestion)
-
-
-def _drift(traj: Trajectory, lam: float | None, drift_tol: float, windows: int = 4):
-    """Whether the recorded motion still drifts: the extents ``e_k`` (2-norm of max − min over
-    the states, state units) of ``windows`` consecutive equal parts of the recorded samples
-    change strictly monotonically, ``|ln(e_last / e_first)| >= ln(1 + drift_tol)``, and their
-    growth rate ``ln(e_last / e_first) / Δt`` (1/time unit, Δt between the parts' mean times) is
-    at least half of a positive Lyapunov estimate ``lam``.  A settled attractor's extent
-    fluctuates (Lorenz, the bogie) or stays (a torus); chaotic Rössler (c = 5.7) shrinks by
-    13 % over four quarters, at a rate 0.02 λ.  Returns ``{"extents", "rate", "drifting"}``,
-    or None with too few samples."""
-    ok = np.all(np.isfinite(traj.x), axis=1)
-    X, t = traj.x[ok], traj.t[ok]
-    if len(X) < 2 * windows:
-        return None
-    parts = np.array_split(np.arange(len(X)), windows)
-    e = np.array([np.linalg.norm(X[i].max(axis=0) - X[i].min(axis=0)) for i in parts])
-    tm = np.array([t[i].mean() for i in parts])
-    if not (np.all(e > 0) and tm[-1] > tm[0]):
-        return None
-    change = math.log(e[-1] / e[0])
-    rate = change / (tm[-1] - tm[0])
-    steady = bool(np.all(np.diff(e) > 0) or np.all(np.diff(e) < 0))
-    drifting = (steady and abs(change) >= math.log1p(drift_tol)
-                and (lam is None or lam <= 0 or abs(rate) >= 0.5 * lam))
-    return {"extents": [float(v) for v in e], "rate": float(rate), "drifting": bool(drifting)}
-
-
-#: ``format_version`` of the trajectory and sweep files this contin writes (and the newest it
-#: reads).  2: ``problem_identity`` replaces ``problem_source``; status ``"completed"`` (was
-#: ``"ok"``); sweep files carry a run ``status``.
-TRAJECTORY_FORMAT = 2
-SWEEP_FORMAT = 2
-
-
-def problem_identity(problem: Problem) -> str:
-    """The JSON that a file records of the problem it was computed with: ``Problem.identity``
-    (which problem, never its code), else ``{"kind": "python", "name": ...}``."""
-    ident = getattr(problem, "identity", None)
-    if not isinstance(ident, Mapping):
-        ident = {"kind": "python", "name": problem.name}
-    return json.dumps(dict(ident), sort_keys=True, default=str)
-
-
-def _common_attrs(h, kind: str, version: int, problem: Problem) -> None:
-    from ._version import __version__
-
-    h.attrs["contin_version"] = __version__
-    h.attrs["kind"] = kind
-    h.attrs["format_version"] = int(version)
-    h.attrs["problem"] = problem.name
-    h.attrs["problem_identity"] = problem_identity(problem)
-    h.attrs["units"] = json.dumps(dict(problem.units))
-
-
-def save_trajectory(traj: Trajectory, path: str, motion: Motion | None = None) -> str:
-    """Write a trajectory (and its classification) to HDF5 atomically
-    (:func:`contin.io.atomic_h5`: a complete file or none): datasets ``t``, ``x``,
-    ``section_times``, ``section_points``, ``x0``, ``x_end`` and per surface
-    ``impacts/<name>/{t, x, velocity}``; attributes ``kind = "trajectory"``, ``format_version``
-    (:data:`TRAJECTORY_FORMAT`), ``problem``, ``problem_identity`` (JSON), ``params``,
-    ``state_names`` (JSON), ``status``, ``message``, ``t_end``, ``transient``, ``motion``
-    (JSON).  Read back with :func:`load_trajectory`."""
-    from .io import atomic_h5
-
-    def fill(h):
-        _common_attrs(h, "trajectory", TRAJECTORY_FORMAT, traj.problem)
-        h.attrs["params"] = json.dumps({k: float(v) for k, v in traj.params.items()})
-        h.attrs["state_names"] = json.dumps(list(traj.problem.state_names))
-        h.attrs["status"] = traj.status
-        h.attrs["message"] = traj.message
-        h.attrs["t_end"], h.attrs["transient"] = traj.t_end, traj.transient
-        if motion is not None:
-            h.attrs["motion"] = json.dumps(motion.to_dict())
-        n = traj.problem.n
-        for name in ("t", "x", "section_times", "section_points", "x0", "x_end"):
-            a = np.asarray(getattr(traj, name), dtype=float)
-            if name == "section_points":
-                a = a.reshape(-1, n)
-            h.create_dataset(name, data=a)
-        g = h.create_group("impacts")
-        for name, imp in traj.impacts.items():
-            s = g.create_group(name)
-            s.create_dataset("t", data=np.asarray(imp.t, dtype=float))
-            s.create_dataset("x", data=np.asarray(imp.x, dtype=float).reshape(-1, n))
-            s.create_dataset("velocity", data=np.asarray(imp.velocity, dtype=float))
-
-    return atomic_h5(path, fill)
-
-
-def _state_names(h, path: str) -> list:
-    names = json_list(h, "state_names", path)
-    if not names or not all(isinstance(n, str) for n in names):
-        raise InputError(f"{path}: damaged contin file (attribute 'state_names' is not a list "
-                         "of names)")
-    return names
-
-
-def _identity(h, path: str) -> dict:
-    """The recorded problem identity (data only: nothing is loaded or executed from it)."""
-    from .io import json_attr
-
-    if "problem_identity" in h.attrs:
-        ident = json_attr(h, "problem_identity", path)
-        if isinstance(ident, dict):
-            return ident
-    return {"kind": "unknown", "name": str_attr(h, "problem", path)}
-
-
-def load_trajectory(path: str) -> dict:
-    """Read a trajectory file written by :func:`save_trajectory`, checked: a file that is not
-    HDF5, damaged or truncated, of another kind, of a newer format, or with missing or
-    misshapen datasets raises one :class:`InputError` line naming the file.  Returns plain data
-    (the problem is named, never loaded): ``{"problem", "problem_identity", "params",
-    "state_names", "status", "message", "t_end", "transient", "motion" (dict or None), "t",
-    "x", "section_times", "section_points", "x0", "x_end", "impacts": {surface: {"t", "x",
-    "velocity"}}}``."""
-    from .io import json_attr, open_h5, reading
-
-    with reading(path), open_h5(path, ("trajectory",), newest=TRAJECTORY_FORMAT,
-                                what="trajectory file") as h:
-        names = _state_names(h, path)
-        n = len(names)
-        params = json_attr(h, "params", path)
-        if not isinstance(params, dict):
-            raise InputError(f"{path}: damaged contin file (attribute 'params' is not a dict)")
-        motion = json_attr(h, "motion", path) if "motion" in h.attrs else None
-        t = dataset(h, "t", path, (None,))
-        st = dataset(h, "section_times", path, (None,))
-        out = {"problem": str_attr(h, "problem", path), "problem_identity": _identity(h, path),
-               "params": params, "state_names": names, "status": str_attr(h, "status", path),
-               "message": str_attr(h, "message", path, ""),
-               "units": json_attr(h, "units", path, default={}),
-               "t_end": float(h.attrs["t_end"]), "transient": float(h.attrs["transient"]),
-               "motion": motion, "t": t, "x": dataset(h, "x", path, (len(t), n)),
-               "section_times": st,
-               "section_points": dataset(h, "section_points", path, (len(st), n)),
-               "x0": dataset(h, "x0", path, (n,)), "x_end": dataset(h, "x_end", path, (n,)),
-               "impacts": {}}
-        if out["status"] == "ok":      # format 1
-            out["status"] = "completed"
-        for name in (h["impacts"] if "impacts" in h else ()):
-            pre = f"impacts/{name}/"
-            it = dataset(h, pre + "t", path, (None,))
-            out["impacts"][name] = {
-                "t": it, "x": dataset(h, pre + "x", path, (len(it), n)),
-                "velocity": dataset(h, pre + "velocity", path, (len(it),))}
-    return out
-
-
-# -- one-parameter sweeps by simulation ----------------------------------------------------------
-
-@dataclasses.dataclass
-class Sweep:
-    """A brute-force bifurcation diagram: at each value of ``param`` (in the order swept), the
-    motion after the transient, started from the final state at the previous value.
-
-    ``amplitude``: max |x_i| over the recorded part, per value and state; ``section``: the
-    section points per value; ``impact_velocity``: per surface, the entering velocities per
-    value; ``motions``: :class:`Motion` per value; ``status``: the run's status per value."""
-
-    param: str
-    values: np.ndarray
-    direction: str
-    motions: list
-    amplitude: np.ndarray
-    section: list
-    impact_velocity: dict
-    status: list
-    x_end: np.ndarray | None = None  # the state the sweep ended in (a return sweep starts there)
-    #: per surface, per value: ±1 per impact, the sign of the state the surface depends on most
-    #: (``|y_w| − η``: +1 the flange on the y_w > 0 side, −1 the other one)
-    impact_side: dict = dataclasses.field(default_factory=dict)
-    #: the sweep stopped early on a stop request (SIGINT/SIGTERM): ``values`` are those done
-    interrupted: bool = False
-
-    def summary(self) -> list:
-        return [dict(m.to_dict(), **{self.param: float(v)})
-                for v, m in zip(self.values, self.motions)]
-
-
-def sweep(problem, param: str, values, t_end: float, *, transient: float = 0.0, x0=None,
-          params=None, kick: float = 1e-6, on_value: Callable | None = None,
-          **simulate_kw) -> Sweep:
-    """Simulate at each of ``values`` of ``param`` in turn, carrying the final state over (the
-    seed's speed sweeps v_Z up and v_b down: pass the values increasing or decreasing).
-
-    ``kick``: a relative perturbation of the carried-over state (first component), so that an
-    equilibrium that has lost stability is left, as any real disturbance would.  Each value runs
-    ``t_end`` time units, the first ``transient`` of them unrecorded.  One compiled integrator
-    serves every value (the parameter is traced).
-
-    Every setting is checked before the first value runs.  Between values the sweep polls
-    :func:`contin.interrupt.stop_requested` (SIGINT/SIGTERM under the CLI): on a request it
-    returns the values done so far with ``interrupted = True``.  ``on_value(i, value, motion)``
-    (progress displays): called after each value is done, ``i`` 0-based in the sweep's order,
-    ``motion`` its :class:`Motion` (classified as by :func:`classify`, so a planar motion is
-    never chaotic or quasi-periodic).  An ``on_progress`` in ``simulate_kw`` goes to each
-    :func:`simulate`; a value it interrupts is kept (status ``"interrupted"``) and the sweep
-    stops there."""
-    from . import interrupt
-
-    problem = load_problem(problem)
-    problem.check_param(param)
-    try:
-        vals = np.asarray(values, dtype=float).ravel()
-    except (TypeError, ValueError):
-        raise InputError(f"sweep: the values of {param!r} must be numbers") from None
-    if vals.size == 0 or not np.all(np.isfinite(vals)):
-        raise InputError(f"sweep: give finite values of {param!r}")
-    check_times(t_end, transient, "sweep: ")
-    allowed = {"method", "dt", "rtol", "atol", "max_events", "n_samples", "max_steps"}
-    check_settings(**{k: v for k, v in simulate_kw.items() if k in allowed}, who="sweep: ")
-    kick = check_kick(kick, "sweep: ")
-    base = dict(params or {})
-    if param in base:
-        raise InputError(f"sweep: params sets {param!r}, which the sweep varies")
-    checked = problem.with_params(**base) if base else problem
-    for v in (vals.min(), vals.max()):
-        problem.check_value(param, float(v))
-    state = None if x0 is None else _initial_state(checked, x0)
-    motions, amps, secs, status = [], [], [], []
-    vel = {k: [] for k in problem.surface_names}
-    side = {k: [] for k in problem.surface_names}
-    stopped = False
-    for i, v in enumerate(vals):
-        if interrupt.stop_requested():
-            stopped = True
-            break
-        p = dict(base)
-        p[param] = float(v)
-        traj = simulate(problem, t_end, params=p, x0=state, transient=transient, **simulate_kw)
-        m = classify(traj)
-        motions.append(m)
-        status.append(traj.status)
-        X = traj.x[np.all(np.isfinite(traj.x), axis=1)]
-        amps.append(np.max(np.abs(X), axis=0) if len(X) else np.full(problem.n, np.nan))
-        secs.append(np.asarray(traj.section_points))
-        for k in vel:
-            vel[k].append(np.asarray(traj.impacts[k].velocity) if k in traj.impacts
-                          else np.zeros(0))
-            side[k].append(impact_side(problem, k, traj.impacts[k].x, traj._ctx["pvec"])
-                           if k in traj.impacts else np.zeros(0))
-        if on_value is not None:
-            on_value(i, float(v), m)
-        if traj.status == "interrupted":
-            stopped = True      # x_end: the state this value started from
-            break
-        if not traj.ok:
-            state = None  # restart from the problem's x0 after a failed run
-            continue
-        state = np.asarray(traj.x_end, float).copy()
-        state[0] += kick * max(1.0, float(np.max(np.abs(state))))
-    direction = "up" if vals.size < 2 or vals[-1] >= vals[0] else "down"
-    amps = np.array(amps) if amps else np.zeros((0, problem.n))
-    return Sweep(param, vals[:len(motions)], direction, motions, amps, secs, vel, status,
-                 None if state is None else np.asarray(state, float), side, stopped)
-
-
-def impact_side(problem: Problem, surface: str, xs, pvec) -> np.ndarray:
-    """±1 per impact state ``xs (m, n)`` on ``surface``: the sign of the state ``x_i`` the
-    surface depends on most (largest ``|∂g/∂x_i|``) — for ``|y| − η`` which wall was hit."""
-    xs = np.asarray(xs, float).reshape(-1, problem.n)
-    if not len(xs):
-        return np.zeros(0)
-    j = problem.surface_names.index(surface)
-    grad = problem.cached("simulate_surface_grad", lambda: jax.jit(jax.vmap(
-        jax.jacfwd(problem.g), in_axes=(0, None))))
-    G = np.asarray(grad(jnp.asarray(xs), pvec))[:, j, :]      # (m, n)
-    i = np.argmax(np.abs(G), axis=1)
-    r = np.arange(len(xs))
-    return np.where(xs[r, i] != 0, np.sign(xs[r, i]), 1.0)
-
-
-def save_sweeps(path: str, problem: Problem, runs: Mapping[str, Sweep], flags=None) -> str:
-    """Write sweeps (``{"up": Sweep, "down": Sweep}``) to HDF5 (``kind = "sweep"``) atomically
-    (:func:`contin.io.atomic_h5`).
-
-    Schema: attributes ``contin_version``, ``kind``, ``format_version`` (:data:`SWEEP_FORMAT`),
-    ``problem``, ``problem_identity`` (JSON), ``param``, ``params`` (JSON), ``state_names``,
-    ``impact_surfaces`` (JSON), ``status`` (``"completed"``, or ``"interrupted"`` when a run
-    stopped early: its values are those done); a group per run with ``values``, ``amplitude``
-    (values × states), attributes ``motions`` (JSON list of :meth:`Motion.to_dict`), ``status``
-    (JSON list, per value) and ``interrupted``, and groups ``section/<i>`` (points × states),
-    ``impact_velocity/<surface>/<i>``, ``impact_side/<surface>/<i>`` (per value ``i``, 5
-    digits); ``coexistence`` (bool per value of the first run) when both directions ran."""
-    from .io import atomic_h5
-
-    runs = dict(runs)
-    if not runs:
-        raise InputError("save_sweeps: no sweep to write")
-    n = problem.n
-
-    def fill(h):
-        _common_attrs(h, "sweep", SWEEP_FORMAT, problem)
-        h.attrs["param"] = next(iter(runs.values())).param
-        h.attrs["params"] = json.dumps(problem.params)
-        h.attrs["state_names"] = json.dumps(list(problem.state_names))
-        h.attrs["impact_surfaces"] = json.dumps(list(problem.impact_surface_names))
-        h.attrs["status"] = ("interrupted" if any(r.interrupted for r in runs.values())
-                             else "completed")
-        for k, r in runs.items():
-            g = h.create_group(k)
-            g.create_dataset("values", data=np.asarray(r.values, float))
-            g.create_dataset("amplitude", data=np.asarray(r.amplitude, float).reshape(-1, n))
-            g.attrs["motions"] = json.dumps([m.to_dict() for m in r.motions])
-            g.attrs["status"] = json.dumps(list(r.status))
-            g.attrs["interrupted"] = bool(r.interrupted)
-            for i, P in enumerate(r.section):
-                g.create_dataset(f"section/{i:05d}", data=np.asarray(P, float).reshape(-1, n))
-            for name, per in (("impact_velocity", r.impact_velocity),
-                              ("impact_side", r.impact_side)):
-                for surf, vs in per.items():
-                    for i, v in enumerate(vs):
-                        g.create_dataset(f"{name}/{surf}/{i:05d}", data=np.asarray(v, float))
-        if flags is not None:
-            h.create_dataset("coexistence", data=np.asarray(flags, dtype=bool))
-
-    return atomic_h5(path, fill)
-
-
-def load_sweeps(path: str) -> dict:
-    """Read a sweep file, checked (one :class:`InputError` line naming the file for a file that
-    is not HDF5, damaged or truncated, of another kind or a newer format, or whose datasets are
-    missing or misshapen): ``{"problem", "problem_identity", "param", "params",
-    "state_names", "impact_surfaces", "status", "runs": {name: {"values", "amplitude",
-    "motions", "status", "interrupted", "section" (list), "impact_velocity" / "impact_side"
-    ({surface: list})}}, "coexistence"}``.  Nothing in the file is imported or executed."""
-    from .io import json_attr, open_h5, reading
-
-    with reading(path), open_h5(path, ("sweep",), newest=SWEEP_FORMAT, what="sweep file") as h:
-        names = _state_names(h, path)
-        ns = len(names)
-        params = json_attr(h, "params", path)
-        if not isinstance(params, dict):
-            raise InputError(f"{path}: damaged contin file (attribute 'params' is not a dict)")
-        out = {"problem": str_attr(h, "problem", path), "problem_identity": _identity(h, path),
-               "param": str_attr(h, "param", path), "params": params, "state_names": names,
-               "units": json_attr(h, "units", path, default={}),
-               "impact_surfaces": json_list(h, "impact_surfaces", path, default=[]),
-               "status": str_attr(h, "status", path, "completed"), "coexistence": None,
-               "runs": {}}
-        for k in ("up", "down"):
-            if k not in h:
-                continue
-            values = dataset(h, f"{k}/values", path, (None,))
-            n = len(values)
-            g = h[k]
-
-            def series(name):
-                if name not in g:
-                    return {}
-                return {s: [dataset(h, f"{k}/{name}/{s}/{i:05d}", path, (None,))
-                            for i in range(n)] for s in g[name]}
-
-            status = json_list(g, "status", path, default=[])
-            if status and len(status) != n:
-                raise InputError(f"{path}: damaged contin file ({k}/status has {len(status)} "
-                                 f"entries for {n} values)")
-            out["runs"][k] = {
-                "values": values, "amplitude": dataset(h, f"{k}/amplitude", path, (n, ns)),
-                "motions": json_list(g, "motions", path, n),
-                "status": ["completed" if s == "ok" else s for s in status],
-                "interrupted": bool(g.attrs.get("interrupted", False)),
-                "section": [dataset(h, f"{k}/section/{i:05d}", path, (None, ns))
-                            for i in range(n)],
-                "impact_velocity": series("impact_velocity"),
-                "impact_side": series("impact_side")}
-        if not out["runs"]:
-            raise InputError(f"{path}: damaged contin file (no sweep run 'up' or 'down' in it)")
-        if "coexistence" in h:
-            first = next(iter(out["runs"].values()))
-            out["coexistence"] = dataset(h, "coexistence", path, (len(first["values"]),),
-                                          dtype=bool)
-    return out
-
-
-def coexistence(up: Sweep, down: Sweep, rel: float = 1e-2, atol: float = 1e-6) -> np.ndarray:
-    """Per value of ``up.values``: whether the up and down sweeps settled on different motions
-    there (another type or period count, or amplitudes that differ by more than ``rel`` of their
-    size and more than ``atol``)."""
-    order = np.argsort(down.values)
-    dv = down.values[order]
-    out = np.zeros(up.values.size, dtype=bool)
-    for i, v in enumerate(up.values):
-        j = int(order[np.argmin(np.abs(dv - v))])
-        if abs(down.values[j] - v) > 1e-12 * max(1.0, abs(v)):
-            continue
-        a, b = up.motions[i], down.motions[j]
-        if (a.type, a.n) != (b.type, b.n):
-            out[i] = True
-            continue
-        sa, sb = up.amplitude[i], down.amplitude[j]
-        scale = max(float(np.max(np.abs(sa))), float(np.max(np.abs(sb))), 1e-300)
-        diff = float(np.max(np.abs(sa - sb)))
-        out[i] = bool(diff > rel * scale and diff > atol)
-    return out
+    def adv(z):
+        z = jnp.asarray(z)
+        for _ in range(nch):
+            z = fns["run"](z, hs, pvec)[0][-1]
+        return np.asarray(z)
+    return adv

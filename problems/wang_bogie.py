@@ -167,7 +167,7 @@ def npq_labels(motion, traj) -> dict:
     """The seed's n-p-q per wheelset of a periodic motion (the problem's ``motion_label``):
     n section returns, p left-flange (y_wi > 0) and q right-flange (y_wi < 0) contacts per n
     returns, counted over the window the classification checked."""
-    from contin.simulate import _num as as_count
+    from contin.classify import as_count
 
     t0, t1 = motion.data["window"]
     c = motion.data["cycles"]

@@ -140,7 +140,7 @@ def deadband(tmp_path_factory):
 @pytest.fixture(scope="module")
 def sweep_file(tmp_path_factory):
     """A short wheelset speed sweep (six speeds, from a hunting-sized start)."""
-    from contin.simulate import save_sweeps, sweep
+    from contin.sweep import save_sweeps, sweep
 
     prob = contin.load_problem("aki_wheelset")
     up = sweep(prob, "v", np.linspace(250.0, 375.0, 6), 1.0, transient=0.5, x0={"y": 0.02})
@@ -298,7 +298,7 @@ def test_scan_map_with_branches_overlaid(deadband, tmp_path):
 
 def test_sweep_diagram_with_units(sweep_file, wheelset, tmp_path):
     from contin.plot_scan import plot_sweep
-    from contin.simulate import load_sweeps
+    from contin.sweep import load_sweeps
 
     png = tmp_path / "sweep.png"
     bs = [contin.load(wheelset["eq"]), contin.load(wheelset["po"])]

@@ -114,7 +114,7 @@ def test_sweep_diagram_overlays_continuation(tmp_path):
     the impact sides are one per wall per period."""
     from contin.branch import load
     from contin.plot_scan import plot_sweep
-    from contin.simulate import load_sweeps
+    from contin.sweep import load_sweeps
 
     sw, eq, po = (str(tmp_path / f) for f in ("sw.h5", "eq.h5", "po.h5"))
     r = invoke("sweep", "hopf_deadband", "--over", "mu=0.1:0.6:6", "--t-end", "160",

@@ -496,7 +496,8 @@ def test_batched_scan_matches_one_by_one():
     direct simulate + classify of that cell; in rows mode, each row is the sweep() of that row
     (state carried over with the same kick), here on the Bautin normal form where the sweep
     up keeps the origin in the bistable band, and the dead-band impacts per period."""
-    from contin.simulate import classify, sweep
+    from contin.classify import classify
+    from contin.sweep import sweep
 
     kw = dict(t_end=160.0, transient=100.0, x0=[0.3, 0.0], progress=False, **RK4)
     r = scan("hopf_deadband", ("mu", -0.2, 0.6, 3), ("k", 1.0, 2.0, 2), mode="cells", chunk=4,

@@ -1,5 +1,5 @@
-"""contin.simulate: trajectories, Poincaré sections, impacts and the classification of motion,
-each against a known answer (analytic, published, or an independent scipy integration)."""
+"""contin.simulate, contin.classify, contin.sweep, contin.trajectory_files: trajectories,
+Poincaré sections, impacts, the classification of motion, sweeps and their files, each against a known answer (analytic, published, or an independent scipy integration)."""
 
 import json
 import math
@@ -12,8 +12,10 @@ from scipy.integrate import solve_ivp
 
 import contin
 from contin.errors import InputError
-from contin.simulate import (SWEEP_FORMAT, TRACES, TRAJECTORY_FORMAT, classify, load_sweeps,
-                             load_trajectory, save_sweeps, save_trajectory, simulate, sweep)
+from contin.classify import classify
+from contin.simulate import TRACES, simulate
+from contin.sweep import SWEEP_FORMAT, load_sweeps, save_sweeps, sweep
+from contin.trajectory_files import TRAJECTORY_FORMAT, load_trajectory, save_trajectory
 
 # --- hopf_deadband in numpy, for scipy ----------------------------------------------------------
 
@@ -383,7 +385,7 @@ def test_sweep_stops_on_request(monkeypatch):
     """contin.interrupt.stop_requested() polled between values: the sweep returns the values
     done, interrupted = True; the file written from it says "interrupted"."""
     import contin.interrupt
-    import contin.simulate as sim
+    import contin.sweep as sim
 
     n = []
     real = sim.simulate
@@ -408,7 +410,7 @@ def test_sweep_stops_on_request(monkeypatch):
 ])
 def test_sweep_bad_input(monkeypatch, kw, match):
     """Sweep settings are checked before the first value runs."""
-    import contin.simulate as sim
+    import contin.sweep as sim
 
     def no_run(*a, **k):
         raise AssertionError("a value ran")
@@ -443,7 +445,7 @@ def test_sweeps_up_and_down_flag_the_bautin_bistability():
     r² = (1 + √(1 + 4β1))/2 coexist for −1/4 < β1 < 0 (between the fold of cycles and the Hopf
     point). Up from the equilibrium the sweep stays on it until the Hopf point; down from the
     cycle it stays on the cycle until the fold: the two disagree exactly in between."""
-    from contin.simulate import coexistence, sweep
+    from contin.sweep import coexistence, sweep
 
     vals = np.round(np.arange(-0.40, 0.101, 0.05), 10)
     up = sweep("bautin", "beta1", vals, 150.0, transient=80.0, x0=[1e-3, 0.0], kick=1e-3)

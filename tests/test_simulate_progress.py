@@ -7,7 +7,9 @@ import numpy as np
 import pytest
 
 import contin.interrupt
-from contin.simulate import RK4_CHUNK, classify, simulate, sweep
+from contin.classify import classify
+from contin.simulate import RK4_CHUNK, simulate
+from contin.sweep import sweep
 
 #: (problem, t_end, settings): a smooth problem and one with switching surfaces (walls |x| = eta)
 CASES = [

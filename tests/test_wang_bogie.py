@@ -171,7 +171,8 @@ def test_cli_hopf_grazing_order_and_simulation_agree(tmp_path, bogie):
 
     from contin.cli import app
     from contin.plot_points import _point_at
-    from contin.simulate import classify, simulate
+    from contin.classify import classify
+    from contin.simulate import simulate
 
     runner = CliRunner()
     eq_file, po_file = tmp_path / "eq.h5", tmp_path / "po.h5"

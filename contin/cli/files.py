@@ -128,7 +128,7 @@ def plot_cmd(
             plot_scan(res, out, maps=maps, branches=branches, x=x, y=y)
         else:
             from ..plot_scan import plot_sweep
-            from ..simulate import load_sweeps
+            from ..sweep import load_sweeps
 
             if y is not None:
                 if y in MEASURES:
@@ -240,12 +240,11 @@ def _file_info(path: str, every: bool = False) -> dict:
 
 def _kind_loader(kind: str):
     """The validating loader of a kind of simulation file, if this contin has one."""
-    from .. import scan as _scan
-    from .. import simulate as _simulate
+    from .. import scan, sweep, trajectory_files
 
-    return {"scan": getattr(_scan, "load_scan", None),
-            "sweep": getattr(_simulate, "load_sweeps", None),
-            "trajectory": getattr(_simulate, "load_trajectory", None)}.get(kind)
+    return {"scan": getattr(scan, "load_scan", None),
+            "sweep": getattr(sweep, "load_sweeps", None),
+            "trajectory": getattr(trajectory_files, "load_trajectory", None)}.get(kind)
 
 
 @app.command("problems", epilog=examples("contin problems", "contin problems -v"))

@@ -49,15 +49,17 @@ def simulate_cmd(
         check_output(out, (".h5",), what="trajectory")
     _enable_cache()
     from ..problem import load_problem
-    from ..simulate import (_initial_state, check_settings, check_times, classify,
-                           save_trajectory, simulate)
+    from ..classify import classify
+    from ..simulate import simulate
+    from ..simulation_inputs import check_settings, check_times, initial_state
+    from ..trajectory_files import save_trajectory
 
     check_times(t_end, transient)
     check_settings(method, dt, rtol)
     prob = load_problem(problem)
     params = _parse_sets(set_)
     start = _parse_x0(x0)
-    _initial_state(prob.with_params(**params) if params else prob, start)
+    initial_state(prob.with_params(**params) if params else prob, start)
     if method == "dopri5":
         from ..interrupt import abort_at_once
 
@@ -153,7 +155,8 @@ def sweep_cmd(
     with RunOutput(out, resuming=True) if out else contextlib.nullcontext() as output:
         _enable_cache()
         from ..problem import load_problem
-        from ..simulate import check_settings, check_times, coexistence, save_sweeps, sweep
+        from ..simulation_inputs import check_settings, check_times
+        from ..sweep import coexistence, save_sweeps, sweep
 
         check_times(t_end, transient, "sweep: ")
         check_settings(method, dt, who="sweep: ")
@@ -284,7 +287,7 @@ def scan_cmd(
         _enable_cache()
         from ..problem import load_problem
         from ..scan import scan, scan_summary
-        from ..simulate import check_settings
+        from ..simulation_inputs import check_settings
 
         check_settings(method, dt, rtol, who="scan: ")
         prob = load_problem(problem)

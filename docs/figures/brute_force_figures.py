@@ -39,7 +39,7 @@ def main():
     from contin.plot_scan import draw_impacts, plot_scan, plot_sweep
     from contin.problem import load_problem
     from contin.scan import load_scan
-    from contin.simulate import load_sweeps, save_sweeps, sweep
+    from contin.sweep import load_sweeps, save_sweeps, sweep
 
     res = load_scan(a.scan)
     plot_scan(res, os.path.join(a.out, "bogie_scan_patterns.png"), maps="patterns",

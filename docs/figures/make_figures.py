@@ -39,7 +39,7 @@ def branches(work: str) -> dict:
     """The branch, scan and sweep files the figures draw (computed once, reused if present)."""
     import contin
     from contin.scan import scan
-    from contin.simulate import coexistence, save_sweeps, sweep
+    from contin.sweep import coexistence, save_sweeps, sweep
 
     f = {k: os.path.join(work, v) for k, v in dict(
         eq="eq.h5", po="po.h5", hc="hc.h5", lc="lc.h5", scan="deadband_scan.h5",
