@@ -36,24 +36,12 @@ compiled integrator (a ``while_loop`` under ``vmap`` runs every lane as long as 
 selects whole output buffers each step: measured 12x slower); dask workers are their parallel
 path.  ``benchmarks/bench_scan.py`` measures both.
 
-File schema (``kind = "scan"``): attributes ``contin_version``, ``kind``, ``format_version``
-(:data:`SCAN_FORMAT`), ``problem_identity`` (JSON: which problem, never its code), ``definition`` (JSON:
-problem, params, x, y, mode, direction, t_end, transient, x0, simulate, classify, kick), and
-``surfaces`` and ``impact_surfaces`` (JSON lists; the latter are the impact maps' surfaces,
-``Problem.impact_surface_names``); datasets (shape ``(ny, nx)`` unless noted) ``x_values (nx,)``,
-``y_values (ny,)``, ``done`` (bool), ``type_code`` (int8, :data:`TYPE_CODES`), ``n`` (int, 0 when
-not periodic), ``period`` (float, NaN when not periodic), ``impacts (ny, nx, k)`` (entering
-crossings per ``n`` periods, NaN when not periodic or equilibrium), ``max_impact_velocity (ny, nx,
-k)`` (0 without impacts, NaN for failed/pending cells), ``label``, ``hint``, ``status``,
-``reason`` (UTF-8 strings; ``label`` is the JSON of the problem's label dict or "").
-Format 2 (this contin) added ``format_version`` and ``problem_identity`` and calls a finished
-cell's status ``"completed"`` (format 1: ``"ok"``, read as ``"completed"``).
+The scan's result is :class:`contin.scan_result.ScanResult`; its file (the schema, reading it
+back checked, the checks before a resume) is :mod:`contin.scan_files`.
 """
 
 from __future__ import annotations
 
-import collections
-import dataclasses
 import inspect
 import json
 import math
@@ -64,190 +52,18 @@ from typing import Callable, Mapping
 import numpy as np
 
 from . import interrupt
+from .classify import classify
 from .errors import InputError
-from .io import (RunOutput, atomic_h5, check_output, dataset, json_list, open_h5, reading,
-                 str_attr)
+from .io import RunOutput, check_output
 from .problem import Problem, load_problem
-from .classify import as_count, classify
+from .scan_files import check_source, definition_mismatch, load_scan, save_scan
+from .scan_result import TYPE_CODES, ScanResult, empty_result
 from .simulate import simulate, simulate_batch
 from .simulation_inputs import check_kick, check_settings, check_times, initial_state, positive
 from .trajectory_files import problem_identity
 
-#: ``format_version`` of the scan files this contin writes (and the newest it reads)
-SCAN_FORMAT = 2
-
-#: motion type -> code in ``ScanResult.type_code``
-TYPE_CODES = {"pending": -1, "equilibrium": 0, "periodic": 1, "unidentified": 2, "failed": 3}
-TYPE_NAMES = {v: k for k, v in TYPE_CODES.items()}
-
 #: a cell whose run ended with one of these statuses is marked failed
 FAILED_STATUSES = ("diverged", "max_steps", "error")
-
-_FIELDS = ("problem", "params", "x", "y", "mode", "direction", "t_end", "transient", "x0",
-           "simulate", "classify", "kick")
-
-
-# -- result ------------------------------------------------------------------------------------
-
-@dataclasses.dataclass
-class ScanResult:
-    """Per-cell arrays of a two-parameter scan, indexed ``[iy, ix]`` (row: a value of ``y``).
-
-    ``type_code``: :data:`TYPE_CODES` (``-1`` pending, ``3`` failed); ``n``: period count (0
-    unless periodic); ``period``; ``impacts[..., j]``: entering crossings of surface
-    ``surfaces[j]`` per ``n`` periods; ``max_impact_velocity[..., j]``: the largest entering rate
-    ``ġ`` on that surface after the transient (0 without impacts); ``label``: the problem's label
-    as JSON (the bogie's n-p-q per wheelset) or ""; ``hint``: classify's hint for unidentified
-    motion; ``status``: ``"pending"``, ``"completed"``, ``"max_events"`` (classified, but crossings were
-    truncated) or a failure (``"diverged"``, ``"max_steps"``, ``"error"``); ``reason``: the
-    failure's message; ``done``: finished cells; ``definition``: what was scanned;
-    ``interrupted``: the run stopped early on a stop request (``path`` is then the partial
-    file that holds the cells done)."""
-
-    definition: dict
-    x_param: str
-    y_param: str
-    x_values: np.ndarray
-    y_values: np.ndarray
-    surfaces: list
-    done: np.ndarray
-    type_code: np.ndarray
-    n: np.ndarray
-    period: np.ndarray
-    impacts: np.ndarray
-    max_impact_velocity: np.ndarray
-    label: np.ndarray
-    hint: np.ndarray
-    status: np.ndarray
-    reason: np.ndarray
-    path: str | None = None
-    #: the surfaces that are impacts (``Problem.impact_surface_names``): the maps draw these
-    impact_surfaces: list = dataclasses.field(default_factory=list)
-    interrupted: bool = False
-    #: JSON of the problem's identity (``Problem.identity``), recorded in the file
-    problem_identity: str | None = None
-    #: ``{name: unit}`` of the problem's parameters and states (contin.units)
-    units: dict = dataclasses.field(default_factory=dict)
-
-    @property
-    def shape(self):
-        return self.done.shape
-
-    @property
-    def type(self) -> np.ndarray:
-        """Motion type names per cell (``"failed"``, ``"pending"`` included)."""
-        return np.vectorize(TYPE_NAMES.get, otypes=[object])(self.type_code)
-
-    @property
-    def failed(self) -> np.ndarray:
-        return self.type_code == TYPE_CODES["failed"]
-
-    @property
-    def complete(self) -> bool:
-        return bool(self.done.all())
-
-    def labels(self, iy: int, ix: int) -> dict | None:
-        s = str(self.label[iy, ix])
-        return json.loads(s) if s else None
-
-    def cell(self, iy: int, ix: int) -> dict:
-        """One cell as a plain dict (JSON-ready)."""
-        k = {s: _f(self.impacts[iy, ix, j]) for j, s in enumerate(self.surfaces)}
-        v = {s: _f(self.max_impact_velocity[iy, ix, j]) for j, s in enumerate(self.surfaces)}
-        return {self.x_param: float(self.x_values[ix]), self.y_param: float(self.y_values[iy]),
-                "type": TYPE_NAMES[int(self.type_code[iy, ix])],
-                "n": int(self.n[iy, ix]) or None, "period": _f(self.period[iy, ix]),
-                "impacts": k, "max_impact_velocity": v, "label": self.labels(iy, ix),
-                "hint": str(self.hint[iy, ix]) or None, "status": str(self.status[iy, ix]),
-                "reason": str(self.reason[iy, ix])}
-
-    def equal(self, other: "ScanResult") -> bool:
-        """Same grid and identical per-cell results (NaN equal to NaN)."""
-        for name in ("x_values", "y_values", "done", "type_code", "n", "period", "impacts",
-                     "max_impact_velocity"):
-            if not np.array_equal(getattr(self, name), getattr(other, name), equal_nan=True):
-                return False
-        return all(np.array_equal(getattr(self, k).astype(str), getattr(other, k).astype(str))
-                   for k in ("label", "hint", "status", "reason"))
-
-
-    def patterns(self) -> dict:
-        """The pattern map(s): {key: (ny, nx) array of class names}.  With the problem's labels
-        (the bogie: one key per wheelset, classes its n-p-q) one map per label key, else one map
-        ``"motion"`` with periodic classes ``"P<n>"`` and their impacts per surface.  Every map
-        also has ``"SHM"`` (the motion settles on the equilibrium — the seed's "stable hunting
-        motion"), ``"unidentified"``, ``"failed"`` and ``"pending"``."""
-        keys = []
-        for lab in self.label.ravel():
-            if lab:
-                keys = sorted(json.loads(lab))
-                break
-        keys = keys or ["motion"]
-        out = {k: np.full(self.shape, "pending", dtype=object) for k in keys}
-        for iy, ix in np.ndindex(*self.shape):
-            t = TYPE_NAMES[int(self.type_code[iy, ix])]
-            lab = self.labels(iy, ix)
-            for k in keys:
-                if t == "equilibrium":
-                    c = "SHM"
-                elif t == "periodic":
-                    if lab is not None and k in lab:
-                        c = str(lab[k])
-                    else:
-                        imp = [f"{s} {as_count(self.impacts[iy, ix, j])}"
-                               for j, s in enumerate(self.surfaces)
-                               if self.impacts[iy, ix, j] > 0]
-                        c = f"P{int(self.n[iy, ix])}" + (f" ({', '.join(imp)})" if imp else "")
-                else:
-                    c = t
-                out[k][iy, ix] = c
-        return out
-
-
-def scan_summary(res: ScanResult) -> dict:
-    """The ``contin scan --json`` object: the grid, counts per motion type and per pattern
-    class (per map), hints, the largest impact velocity per surface and the first failure."""
-    d = res.definition
-    axis = lambda a: {"param": a[0], "lo": a[1], "hi": a[2], "count": a[3]}
-    types = collections.Counter(str(t) for t in res.type.ravel())
-    pats = {k: dict(collections.Counter(v.ravel().tolist()).most_common())
-            for k, v in res.patterns().items()}
-    hints = collections.Counter(str(h) for h in res.hint[res.type_code == TYPE_CODES[
-        "unidentified"]].ravel())
-    vmax = {}
-    for j, s in enumerate(res.surfaces):
-        if s not in res.impact_surfaces:
-            continue
-        v = res.max_impact_velocity[..., j]
-        vmax[s] = float(np.nanmax(v)) if np.any(np.isfinite(v)) else None
-    bad = np.argwhere(res.failed)
-    first = None
-    if len(bad):
-        iy, ix = bad[0]
-        first = (f"{res.x_param}={res.x_values[ix]:.6g}, {res.y_param}={res.y_values[iy]:.6g}: "
-                 f"{res.status[iy, ix]}: {res.reason[iy, ix]}")
-    return {"kind": "scan", "problem": d["problem"], "x": axis(d["x"]), "y": axis(d["y"]),
-            "mode": d["mode"], "direction": d["direction"], "cells": int(res.done.size),
-            "done": int(res.done.sum()), "failed": int(res.failed.sum()), "types": dict(types),
-            "patterns": pats, "hints": dict(hints), "max_impact_velocity": vmax,
-            "first_failure": first, "units": dict(res.units)}
-
-
-def _f(v):
-    v = float(v)
-    return None if math.isnan(v) else v
-
-
-def _empty(definition, xv, yv, surfaces) -> ScanResult:
-    ny, nx, k = len(yv), len(xv), len(surfaces)
-    s = lambda fill: np.full((ny, nx), fill, dtype=object)
-    return ScanResult(
-        definition=definition, x_param=definition["x"][0], y_param=definition["y"][0],
-        x_values=xv, y_values=yv, surfaces=list(surfaces), done=np.zeros((ny, nx), bool),
-        type_code=np.full((ny, nx), -1, np.int8), n=np.zeros((ny, nx), np.int64),
-        period=np.full((ny, nx), np.nan), impacts=np.full((ny, nx, k), np.nan),
-        max_impact_velocity=np.full((ny, nx, k), np.nan), label=s(""), hint=s(""),
-        status=s("pending"), reason=s(""))
 
 
 # -- input checks ------------------------------------------------------------------------------
@@ -470,122 +286,6 @@ def _chunks(definition, done, chunk):
     return [todo[i:i + chunk] for i in range(0, len(todo), chunk)]
 
 
-# -- files -------------------------------------------------------------------------------------
-
-def save_scan(res: ScanResult, path: str) -> str:
-    """Write ``res`` to HDF5 atomically (:func:`contin.io.atomic_h5`)."""
-    import h5py
-
-    from ._version import __version__
-
-    st = h5py.string_dtype()
-
-    def fill(h):
-        h.attrs["contin_version"] = __version__
-        h.attrs["kind"] = "scan"
-        h.attrs["format_version"] = SCAN_FORMAT
-        h.attrs["problem"] = str(res.definition.get("problem", ""))
-        h.attrs["problem_identity"] = res.problem_identity or json.dumps(
-            {"kind": "python", "name": str(res.definition.get("problem", ""))})
-        h.attrs["definition"] = json.dumps(res.definition, sort_keys=True)
-        h.attrs["surfaces"] = json.dumps(res.surfaces)
-        h.attrs["impact_surfaces"] = json.dumps(res.impact_surfaces)
-        h.attrs["units"] = json.dumps(res.units)
-        for k in ("x_values", "y_values", "done", "type_code", "n", "period", "impacts",
-                  "max_impact_velocity"):
-            h.create_dataset(k, data=getattr(res, k))
-        for k in ("label", "hint", "status", "reason"):
-            h.create_dataset(k, data=np.asarray(getattr(res, k), dtype=object).astype(str)
-                             .astype(object), dtype=st)
-
-    return atomic_h5(path, fill)
-
-
-def _definition(d, path: str) -> dict:
-    """A scan definition read from a file, checked for the fields the scan and the maps use."""
-    bad = lambda what: InputError(f"{path}: damaged scan file (definition: {what})")
-    if not isinstance(d, dict):
-        raise bad("not a JSON object")
-    missing = [k for k in _FIELDS if k not in d]
-    if missing:
-        raise bad(f"{', '.join(missing)} missing")
-    for k in ("x", "y"):
-        a = d[k]
-        if not (isinstance(a, list) and len(a) == 4 and isinstance(a[0], str)
-                and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in a[1:])
-                and float(a[3]).is_integer() and a[3] >= 1):
-            raise bad(f"{k} is not [parameter, lo, hi, count]")
-    if d["mode"] not in ("rows", "cells") or d["direction"] not in ("up", "down"):
-        raise bad(f"mode {d['mode']!r} / direction {d['direction']!r}")
-    for k in ("params", "simulate", "classify"):
-        if not isinstance(d[k], dict):
-            raise bad(f"{k} is not a JSON object")
-    if not isinstance(d["x0"], list):
-        raise bad("x0 is not a list")
-    return d
-
-
-def load_scan(path: str) -> ScanResult:
-    """Read a scan file written by :func:`scan` (finished or partial), checked: a file that is
-    not HDF5, damaged or truncated, of another kind, of a newer format, or whose datasets are
-    missing or misshapen raises one :class:`InputError` line naming the file.  Nothing in the
-    file is imported or executed (the problem is only named)."""
-    from .io import json_attr
-
-    with reading(path), open_h5(path, ("scan",), newest=SCAN_FORMAT, what="scan file") as h:
-        d = _definition(json_attr(h, "definition", path), path)
-        nx, ny = int(d["x"][3]), int(d["y"][3])
-        surfaces = json_list(h, "surfaces", path)
-        k = len(surfaces)
-        xv = dataset(h, "x_values", path, (nx,))
-        yv = dataset(h, "y_values", path, (ny,))
-        res = _empty(d, xv, yv, surfaces)
-        res.impact_surfaces = json_list(h, "impact_surfaces", path, default=surfaces)
-        res.problem_identity = str_attr(h, "problem_identity", path, "") or None
-        res.units = json_attr(h, "units", path, default={})
-        done = dataset(h, "done", path, (ny, nx), dtype=None)
-        if done.dtype != bool:
-            raise InputError(f"{path}: damaged scan file (dataset 'done' is not boolean)")
-        res.done = done
-        tc = dataset(h, "type_code", path, (ny, nx), dtype=None)
-        if tc.dtype.kind not in "iu" or not np.isin(tc, list(TYPE_NAMES)).all():
-            raise InputError(f"{path}: damaged scan file (dataset 'type_code' holds codes "
-                             f"other than {sorted(TYPE_NAMES)})")
-        res.type_code = tc.astype(np.int8)
-        n = dataset(h, "n", path, (ny, nx), dtype=None)
-        if n.dtype.kind not in "iu":
-            raise InputError(f"{path}: damaged scan file (dataset 'n' is not integer)")
-        res.n = n.astype(np.int64)
-        res.period = dataset(h, "period", path, (ny, nx))
-        res.impacts = dataset(h, "impacts", path, (ny, nx, k))
-        res.max_impact_velocity = dataset(h, "max_impact_velocity", path, (ny, nx, k))
-        for key in ("label", "hint", "status", "reason"):
-            if key not in h:
-                raise InputError(f"{path}: damaged scan file (dataset {key!r} is missing)")
-            if h[key].shape != (ny, nx) or h[key].dtype.kind not in "OSU":
-                raise InputError(f"{path}: damaged scan file (dataset {key!r} has shape "
-                                 f"{h[key].shape}, expected ({ny}, {nx}) strings)")
-            setattr(res, key, np.asarray(h[key].asstr()[()], dtype=object))
-    for lab in set(res.label.ravel()) - {""}:
-        try:
-            ok = isinstance(json.loads(lab), dict)
-        except ValueError:
-            ok = False
-        if not ok:
-            raise InputError(f"{path}: damaged scan file (a cell label is not a JSON object: "
-                             f"{lab[:40]!r})")
-    res.status[res.status == "ok"] = "completed"      # format 1
-    res.path = path
-    return res
-
-
-def _mismatch(old: dict, new: dict) -> str | None:
-    for k in _FIELDS:
-        if json.dumps(old.get(k), sort_keys=True) != json.dumps(new.get(k), sort_keys=True):
-            return f"{k}: file has {old.get(k)!r}, this scan has {new.get(k)!r}"
-    return None
-
-
 # -- dask --------------------------------------------------------------------------------------
 
 def _client(scheduler, timeout: float, n_workers):
@@ -621,21 +321,6 @@ def _portable(problem: Problem):
 
 
 # -- scan --------------------------------------------------------------------------------------
-
-def _check_source(old: ScanResult, problem: Problem, path: str, trust: bool) -> None:
-    """A scan is resumed only with the problem it was computed with: when both sides have a
-    SHA-256 of the problem's source, they must agree (unless ``trust``)."""
-    try:
-        recorded = json.loads(old.problem_identity or "{}").get("sha256")
-    except ValueError:
-        recorded = None
-    now = getattr(problem, "identity", {}).get("sha256")
-    if recorded and now and recorded != now and not trust:
-        raise InputError(f"scan: {path} was computed with a problem whose source had SHA-256 "
-                         f"{recorded[:12]}…, but {problem.name}'s source now has {now[:12]}…; "
-                         "its cells would mix two models: add --trust-changed-problem if the "
-                         "change does not matter, or remove the file")
-
 
 def scan(problem, x=("v", 0.0, 1.0, 2), y=("mu", 0.0, 1.0, 2), *, t_end: float,
          transient: float = 0.0, mode: str = "rows", direction: str = "up", x0=None,
@@ -700,23 +385,23 @@ def scan(problem, x=("v", 0.0, 1.0, 2), y=("mu", 0.0, 1.0, 2), *, t_end: float,
     res, replaces = None, None
     if partial is not None and os.path.exists(partial):
         old = load_scan(partial)
-        why = _mismatch(old.definition, definition)
+        why = definition_mismatch(old.definition, definition)
         if why:
             raise InputError(f"scan: {partial} holds an interrupted run of a different scan "
                              f"({why}); resume that one with its own command, or remove the "
                              "file to start this one")
-        _check_source(old, problem, partial, trust_changed_problem)
+        check_source(old, problem, partial, trust_changed_problem)
         res = old
     elif path is not None and os.path.exists(path):
         old = load_scan(path)
-        why = _mismatch(old.definition, definition)
+        why = definition_mismatch(old.definition, definition)
         if why:
             replaces = why
         else:
-            _check_source(old, problem, path, trust_changed_problem)
+            check_source(old, problem, path, trust_changed_problem)
             res = old           # finished: nothing to do (an unfinished one of format 1: resumed)
     if res is None:
-        res = _empty(definition, xv, yv, surfaces)
+        res = empty_result(definition, xv, yv, surfaces)
     res.impact_surfaces = list(problem.impact_surface_names)
     res.units = dict(problem.units)
     res.problem_identity = problem_identity(problem)

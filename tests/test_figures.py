@@ -269,7 +269,7 @@ def test_scan_map_with_branches_overlaid(deadband, tmp_path):
     """`contin plot scan.h5 eq.h5 hc.h5`: the Hopf curve in (mu, eta) as a line on every map,
     H1 as a labelled marker at its (mu, eta); --x eta transposes the maps."""
     from contin.plot_scan import plot_scan
-    from contin.scan import load_scan
+    from contin.scan_files import load_scan
 
     res = load_scan(deadband["scan"])
     bs = [contin.load(deadband[k]) for k in ("eq", "hc")]

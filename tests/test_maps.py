@@ -10,7 +10,7 @@ import pytest
 from typer.testing import CliRunner
 
 from contin.cli import app
-from contin.scan import load_scan
+from contin.scan_files import load_scan
 
 runner = CliRunner()
 

@@ -18,7 +18,9 @@ import contin
 import contin.scan as scan_mod
 from contin.errors import InputError
 from contin.io import partial_path
-from contin.scan import SCAN_FORMAT, TYPE_CODES, load_scan, save_scan, scan
+from contin.scan import scan
+from contin.scan_files import SCAN_FORMAT, load_scan, save_scan
+from contin.scan_result import TYPE_CODES, empty_result
 from contin.simulate import simulate
 
 EQ, PO, FAILED = TYPE_CODES["equilibrium"], TYPE_CODES["periodic"], TYPE_CODES["failed"]
@@ -315,7 +317,7 @@ def test_save_scan_is_atomic(tmp_path, monkeypatch):
     res = scan("bautin", *grid, t_end=40.0, transient=20.0, progress=False, path=path,
                mode="cells")
     before = open(path, "rb").read()
-    broken = scan_mod._empty(res.definition, res.x_values, res.y_values, res.surfaces)
+    broken = empty_result(res.definition, res.x_values, res.y_values, res.surfaces)
     broken.impacts = object()          # h5py cannot write it
     with pytest.raises(TypeError):
         save_scan(broken, path)

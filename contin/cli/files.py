@@ -114,7 +114,7 @@ def plot_cmd(
         out = out or stem + ".png"
         if kinds[0] == "scan":
             from ..plot_scan import plot_scan
-            from ..scan import load_scan
+            from ..scan_files import load_scan
 
             for opt, v in (("--state", state), ("--measure", measure)):
                 if v is not None:
@@ -240,9 +240,9 @@ def _file_info(path: str, every: bool = False) -> dict:
 
 def _kind_loader(kind: str):
     """The validating loader of a kind of simulation file, if this contin has one."""
-    from .. import scan, sweep, trajectory_files
+    from .. import scan_files, sweep, trajectory_files
 
-    return {"scan": getattr(scan, "load_scan", None),
+    return {"scan": getattr(scan_files, "load_scan", None),
             "sweep": getattr(sweep, "load_sweeps", None),
             "trajectory": getattr(trajectory_files, "load_trajectory", None)}.get(kind)
 

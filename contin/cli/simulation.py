@@ -286,7 +286,8 @@ def scan_cmd(
     with OutputLock(out):
         _enable_cache()
         from ..problem import load_problem
-        from ..scan import scan, scan_summary
+        from ..scan import scan
+        from ..scan_result import scan_summary
         from ..simulation_inputs import check_settings
 
         check_settings(method, dt, rtol, who="scan: ")

@@ -38,7 +38,7 @@ def main():
     from contin.branch import load
     from contin.plot_scan import draw_impacts, plot_scan, plot_sweep
     from contin.problem import load_problem
-    from contin.scan import load_scan
+    from contin.scan_files import load_scan
     from contin.sweep import load_sweeps, save_sweeps, sweep
 
     res = load_scan(a.scan)
