@@ -1,6 +1,7 @@
 """What motion a simulated trajectory settles on: :func:`classify` (equilibrium, a cycle of ``n``
-section returns, or unidentified with a hint: chaotic, quasi-periodic, transient, ...) and the
-largest Lyapunov exponent it uses (:func:`lyapunov`).
+section returns, or unidentified with a hint: chaotic, quasi-periodic, transient, ...), the
+largest Lyapunov exponent it uses (:func:`lyapunov`), and :func:`periodic_orbit`, which reads a
+cycle off a simulation as the start of a periodic branch.
 
 >>> import contin
 >>> from contin.simulate import simulate
@@ -19,9 +20,12 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from typing import Mapping
+
 import numpy as np
 
-from .errors import NumericalError
+from .errors import InputError, NumericalError
+from .problem import Problem
 from .simulate import Trajectory, flow_map
 
 
@@ -272,3 +276,169 @@ def _drift(traj: Trajectory, lam: float | None, drift_tol: float, windows: int =
                 and (lam is None or lam <= 0 or abs(rate) >= 0.5 * lam))
     return {"extents": [float(v) for v in e], "rate": float(rate), "drifting": bool(drifting)}
 
+
+# -- a cycle read off a simulation ---------------------------------------------------------------
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class OrbitGuess:
+    """A periodic orbit read off a simulation (:func:`periodic_orbit`): a start for a periodic
+    branch.
+
+    ``x0``: a state on the orbit (``(n,)`` float array, read-only), away from the switching
+    surfaces; ``period``: the time (time units) in which the orbit closes, ``n`` section returns;
+    ``params``: every parameter value of the run; ``n``: section returns per period (from the
+    classification); ``problem``: the :class:`Problem` (``None`` for a file read without one);
+    ``reason``: one sentence saying where the guess comes from.  Compare two guesses field by
+    field (``x0`` is an array)."""
+
+    x0: np.ndarray
+    period: float
+    params: dict
+    n: int
+    problem: Problem | None = None
+    reason: str = ""
+
+
+def _refusal(m: Mapping, message: str) -> str:
+    """Why the motion ``m`` (:meth:`Motion.to_dict`) is not a cycle, and what to do."""
+    kind, hint = m.get("type"), m.get("hint")
+    if kind == "equilibrium":
+        return ("the simulation settled on an equilibrium, not a cycle; a periodic branch needs "
+                "a periodic orbit; simulate at other parameters (past a Hopf point), or start "
+                "the cycles from a Hopf point with contin.cycles")
+    lam = m.get("lyapunov")
+    what, todo = {
+        "chaotic": ("the motion is chaotic" + (f" (largest Lyapunov exponent {lam:.3g} > 0)"
+                                               if lam is not None else ""),
+                    "simulate at other parameters"),
+        "quasi-periodic": ("the motion is quasi-periodic (a torus, or a cycle of more section "
+                           "returns than classify's max_period)", "simulate longer or at other "
+                                                                  "parameters"),
+        "converging": ("the motion is still approaching an attractor",
+                       "simulate longer (raise t_end and the transient)"),
+        "transient": ("the motion has not settled (it still drifts)",
+                      "simulate longer (raise t_end and the transient)"),
+        "too-short": ("too few returns to the section to tell a cycle", "raise t_end"),
+        "no-returns": ("the trajectory does not cross the Poincaré section",
+                       "give a section it crosses, or simulate at other parameters"),
+        "failed": (f"the simulation failed ({message or 'no result'})",
+                   "try other initial values or parameters"),
+    }.get(hint, (f"the motion is {kind or 'unknown'}" + (f" ({hint})" if hint else ""),
+                 "simulate longer or at other parameters"))
+    return f"the simulation did not settle on a cycle: {what}; a periodic branch needs a " \
+           f"periodic orbit; {todo}"
+
+
+def _away_from_surfaces(problem: Problem, params: dict, t, X, tc: float, xc, period: float,
+                        margin: float):
+    """``(time, state, surfaces near the crossing, moved)``: the section crossing ``(tc, xc)``
+    when every ``|g_j(xc, p)|`` is at least ``margin`` times the range of ``|g_j|`` over the
+    recorded samples within one period of it; else the sample nearest in time there where
+    every ``|g_j|`` is (``moved``), or the crossing itself when no sample is."""
+    import jax
+    import jax.numpy as jnp
+
+    pr = problem.with_params(**params)
+    g = problem.cached("classify_surface_values",
+                       lambda: jax.jit(jax.vmap(problem.g, in_axes=(0, None))))
+    pvec = jnp.asarray(pr.param_vector(), dtype=jnp.float64)
+    ok = np.all(np.isfinite(X), axis=1) & (np.abs(t - tc) <= period)
+    t, X = t[ok], X[ok]
+    if not len(t):
+        return tc, xc, [], False
+    G = np.abs(np.asarray(g(jnp.asarray(X), pvec)))               # (samples, k)
+    floor = margin * G.max(axis=0)
+    gc = np.abs(np.asarray(g(jnp.asarray(xc)[None], pvec))[0])
+    near = [name for name, a, b in zip(problem.surface_names, gc, floor) if a < b]
+    clear = np.all(G >= floor, axis=1)
+    if not near or not clear.any():
+        return tc, xc, near, False
+    k = int(np.argmin(np.where(clear, np.abs(t - tc), np.inf)))
+    return float(t[k]), X[k], near, True
+
+
+def periodic_orbit(traj, motion=None, *, problem: Problem | None = None,
+                   margin: float = 0.05) -> OrbitGuess:
+    """The cycle a simulation settled on, as an :class:`OrbitGuess` (a start for a periodic
+    branch).
+
+    ``traj``: a :class:`contin.simulate.Trajectory`, or the dict of
+    :func:`contin.trajectory_files.load_trajectory`; ``motion``: its classification (a
+    :class:`Motion` or its ``to_dict()``; default :func:`classify` of a Trajectory, the motion a
+    file recorded).  ``problem``: for a file, the problem to check the switching surfaces with
+    (matched against the file's recorded identity, :func:`contin.problem.problem_for_file`; a
+    built-in problem is found by its name; for any other one without ``problem`` the surfaces
+    are not checked, and ``reason`` says so).
+
+    ``n`` comes from the classification and ``period`` is its time of ``n`` returns (``n`` × the
+    mean return time over the checked window).  ``x0`` is the state at the last section
+    crossing, unless a switching surface is near it (some ``|g_j(x, p)|`` below ``margin``
+    times the range of ``|g_j|`` over the last period): then the recorded sample nearest in
+    time (within one period) where every ``|g_j|`` is above that is taken instead — a state on
+    the same orbit, so the period is unchanged (dense output after DOPRI5; after RK4 the samples
+    interpolate the step points linearly, off the orbit by ``O(dt²)``).  Both sources give the
+    same guess: a file holds the same samples, crossings and classification.
+
+    A motion that is not a cycle raises :class:`InputError` with one line saying why and what
+    to do: an equilibrium, chaotic, quasi-periodic, converging or drifting (``"transient"``)
+    motion, too few section returns, no returns, or a failed run."""
+    if not (isinstance(margin, (int, float)) and 0 <= margin < 1):
+        raise InputError(f"periodic_orbit: margin must be a number in [0, 1), got {margin!r}")
+    if isinstance(traj, Trajectory):
+        prob, params = traj.problem, dict(traj.params)
+        t, X, tP, P = traj.t, traj.x, traj.section_times, traj.section_points
+        message, source = traj.message, f"the simulation of {traj.problem.name}"
+        units = dict(prob.units)
+        if motion is None:
+            motion = classify(traj)
+    elif isinstance(traj, Mapping) and "section_points" in traj:
+        path = traj.get("path") or "(a trajectory file)"
+        params = {k: float(v) for k, v in traj["params"].items()}
+        t, X = np.asarray(traj["t"], float), np.asarray(traj["x"], float)
+        tP, P = np.asarray(traj["section_times"], float), np.asarray(traj["section_points"], float)
+        message, source, units = traj.get("message", ""), f"the simulation {path}", dict(
+            traj.get("units") or {})
+        identity = dict(traj.get("problem_identity") or {"name": traj.get("problem")})
+        prob = None
+        if problem is not None or identity.get("kind") == "builtin":
+            from .problem import problem_for_file
+
+            prob = problem_for_file(identity, path, problem)
+        if motion is None:
+            motion = traj.get("motion")
+            if motion is None:
+                raise InputError(f"periodic_orbit: {path} holds no classification of its "
+                                 "motion; save it with save_trajectory(traj, path, "
+                                 "classify(traj)), or pass motion=")
+    else:
+        raise InputError("periodic_orbit: give a Trajectory (contin.simulate.simulate) or the "
+                         "dict of contin.trajectory_files.load_trajectory, got "
+                         f"{type(traj).__name__}")
+    m = motion.to_dict() if isinstance(motion, Motion) else dict(motion)
+    if m.get("type") != "periodic":
+        raise InputError(f"periodic_orbit: {_refusal(m, message)}")
+    n, period = int(m["n"]), float(m["period"])
+    if len(tP) < n + 1 or not (math.isfinite(period) and period > 0):
+        raise InputError(f"periodic_orbit: the classification says period-{n}, but the record "
+                         f"has {len(tP)} section returns; classify this trajectory again")
+    tc, xc = float(tP[-1]), np.asarray(P[-1], float)
+    t0, near, moved = tc, [], False
+    if prob is not None and prob.surfaces:
+        t0, xc, near, moved = _away_from_surfaces(prob, params, t, X, tc, xc, period, margin)
+    tu = f" {units['t']}" if units.get("t") else ""
+    reason = (f"period-{n} cycle of {source}: {n} return{'s' if n != 1 else ''} to the section, "
+              f"period {period:.4g}{tu}")
+    surfaces = f"switching surface{'s' if len(near) > 1 else ''} {', '.join(near)}"
+    if moved:
+        reason += (f"; x0 taken {t0 - tc:+.3g}{tu} along the orbit from the section crossing, "
+                   f"away from the {surfaces}")
+    elif near:
+        reason += (f"; x0 is the section crossing, near the {surfaces}: no sample within a "
+                   f"period is clear of every surface by {margin:g} of its range")
+    elif prob is None:
+        reason += "; switching surfaces not checked (no problem given)"
+    x0 = np.array(xc, dtype=float)
+    x0.flags.writeable = False
+    if prob is not None and not isinstance(traj, Trajectory):
+        prob = prob.with_params(**params)
+    return OrbitGuess(x0=x0, period=period, params=params, n=n, problem=prob, reason=reason)

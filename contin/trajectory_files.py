@@ -106,7 +106,7 @@ def load_trajectory(path: str) -> dict:
     """Read a trajectory file written by :func:`save_trajectory`, checked: a file that is not
     HDF5, damaged or truncated, of another kind, of a newer format, or with missing or
     misshapen datasets raises one :class:`InputError` line naming the file.  Returns plain data
-    (the problem is named, never loaded): ``{"problem", "problem_identity", "params",
+    (the problem is named, never loaded): ``{"path", "problem", "problem_identity", "params",
     "state_names", "status", "message", "t_end", "transient", "motion" (dict or None), "t",
     "x", "section_times", "section_points", "x0", "x_end", "impacts": {surface: {"t", "x",
     "velocity"}}}``."""
@@ -122,7 +122,7 @@ def load_trajectory(path: str) -> dict:
         motion = json_attr(h, "motion", path) if "motion" in h.attrs else None
         t = dataset(h, "t", path, (None,))
         st = dataset(h, "section_times", path, (None,))
-        out = {"problem": str_attr(h, "problem", path),
+        out = {"path": path, "problem": str_attr(h, "problem", path),
                "problem_identity": read_identity(h, path), "params": params,
                "state_names": names, "status": str_attr(h, "status", path),
                "message": str_attr(h, "message", path, ""),
