@@ -332,9 +332,10 @@ def _refusal(m: Mapping, message: str) -> str:
 def _away_from_surfaces(problem: Problem, params: dict, t, X, tc: float, xc, period: float,
                         margin: float):
     """``(time, state, surfaces near the crossing, moved)``: the section crossing ``(tc, xc)``
-    when every ``|g_j(xc, p)|`` is at least ``margin`` times the range of ``|g_j|`` over the
-    recorded samples within one period of it; else the sample nearest in time there where
-    every ``|g_j|`` is (``moved``), or the crossing itself when no sample is."""
+    when every ``|g_j(xc, p)|`` is at least ``margin`` times ``r_j``, the largest ``|g_j|`` over
+    the recorded samples within one period of it; else (``moved``) the sample nearest in time
+    there with every ``|g_j| >= 10 margin r_j``, failing that one with every ``|g_j| >= margin
+    r_j``; or the crossing itself when no sample is clear."""
     import jax
     import jax.numpy as jnp
 
@@ -350,15 +351,17 @@ def _away_from_surfaces(problem: Problem, params: dict, t, X, tc: float, xc, per
     floor = margin * G.max(axis=0)
     gc = np.abs(np.asarray(g(jnp.asarray(xc)[None], pvec))[0])
     near = [name for name, a, b in zip(problem.surface_names, gc, floor) if a < b]
-    clear = np.all(G >= floor, axis=1)
-    if not near or not clear.any():
-        return tc, xc, near, False
-    k = int(np.argmin(np.where(clear, np.abs(t - tc), np.inf)))
-    return float(t[k]), X[k], near, True
+    if near:
+        for f in (10 * floor, floor):         # comfortably away, else just away
+            clear = np.all(G >= f, axis=1)
+            if clear.any():
+                k = int(np.argmin(np.where(clear, np.abs(t - tc), np.inf)))
+                return float(t[k]), X[k], near, True
+    return tc, xc, near, False
 
 
 def periodic_orbit(traj, motion=None, *, problem: Problem | None = None,
-                   margin: float = 0.05) -> OrbitGuess:
+                   margin: float = 1e-3) -> OrbitGuess:
     """The cycle a simulation settled on, as an :class:`OrbitGuess` (a start for a periodic
     branch).
 
@@ -371,13 +374,17 @@ def periodic_orbit(traj, motion=None, *, problem: Problem | None = None,
     are not checked, and ``reason`` says so).
 
     ``n`` comes from the classification and ``period`` is its time of ``n`` returns (``n`` × the
-    mean return time over the checked window).  ``x0`` is the state at the last section
-    crossing, unless a switching surface is near it (some ``|g_j(x, p)|`` below ``margin``
-    times the range of ``|g_j|`` over the last period): then the recorded sample nearest in
-    time (within one period) where every ``|g_j|`` is above that is taken instead — a state on
-    the same orbit, so the period is unchanged (dense output after DOPRI5; after RK4 the samples
-    interpolate the step points linearly, off the orbit by ``O(dt²)``).  Both sources give the
-    same guess: a file holds the same samples, crossings and classification.
+    mean return time over the checked window).  ``x0`` is the state at the last section crossing,
+    unless a switching surface is near it: some ``|g_j(x, p)|`` below ``margin`` times the largest
+    ``|g_j|`` over the recorded samples within one period.  Then the recorded sample nearest in
+    time (within one period) where every ``|g_j|`` is ten times above that is taken instead
+    (failing that, just above it) — a state on the same orbit, so the period is unchanged (dense
+    output after DOPRI5; after RK4 the samples interpolate the step points linearly, off the orbit
+    by ``O(dt²)``).  The margin is small because a cycle may cross many surfaces whose ``|g|`` is
+    spiky (the bogie's flanges and creep saturations: at ``margin = 0.05`` no sample of its hunting
+    cycle at v = 100 m/s clears all six).  Both sources give the same guess: a file holds the same
+    samples, crossings
+    and classification.
 
     A motion that is not a cycle raises :class:`InputError` with one line saying why and what
     to do: an equilibrium, chaotic, quasi-periodic, converging or drifting (``"transient"``)
@@ -434,7 +441,7 @@ def periodic_orbit(traj, motion=None, *, problem: Problem | None = None,
                    f"away from the {surfaces}")
     elif near:
         reason += (f"; x0 is the section crossing, near the {surfaces}: no sample within a "
-                   f"period is clear of every surface by {margin:g} of its range")
+                   f"period is clear of every surface by {margin:g} of its largest |g|")
     elif prob is None:
         reason += "; switching surfaces not checked (no problem given)"
     x0 = np.array(xc, dtype=float)

@@ -100,15 +100,15 @@ def test_a_motion_that_is_not_a_cycle_is_refused(name, t_end, kw, words):
 
 def test_x0_is_taken_off_a_switching_surface(wall_run):
     """Every section crossing lies on the wall |x| = eta: x0 is moved along the recorded orbit
-    to the nearest sample where |g| is at least 5 % of its range over the period, and the guess
-    still closes after the same period."""
+    to the nearest sample where |g| is at least 10 × margin (1e-3) of its largest value over the
+    period, and the guess still closes after the same period."""
     traj, motion = wall_run
     assert motion.type == "periodic" and motion.n == 1
     assert abs(abs(traj.section_points[-1][0]) - 0.5) < 1e-12      # on the wall
     g = periodic_orbit(traj, motion)
     assert g.period == motion.period
     gap = abs(abs(g.x0[0]) - 0.5)
-    assert 0.05 * 0.5 <= gap < 0.1                  # |g| spans [0, ~0.5] over the period
+    assert 1e-2 * 0.5 <= gap < 0.05                 # |g| = ||x| − eta| reaches eta at x = 0
     assert closure(g) < 1e-7
     assert "away from the switching surface wall" in g.reason
     # the sample taken is one of the recorded ones
@@ -140,6 +140,8 @@ def test_bad_input_is_refused(wall_run):
         periodic_orbit([1.0, 2.0])
     with pytest.raises(InputError, match="margin"):
         periodic_orbit(wall_run[0], wall_run[1], margin=2.0)
+    # margin 0: no crossing counts as near a surface
+    assert "switching surface" not in periodic_orbit(*wall_run, margin=0.0).reason
 
 
 def test_problem_motion_label_hook():
