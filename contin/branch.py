@@ -225,7 +225,7 @@ class Branch:
 
     def __repr__(self):
         return (f"Branch(kind={self.kind!r}, param={self.param!r}, n_points={len(self)}, "
-                f"special={self.labels()}, status={self.status!r})")
+                f"special={self.labels()}, status={str(self.status)!r})")
 
     # -- files --------------------------------------------------------------------------------
     def save(self, path: str) -> str:
