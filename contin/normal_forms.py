@@ -1,9 +1,9 @@
 """Normal-form coefficients from multilinear forms computed by nested ``jax.jvp`` (no finite
 differences).
 
-Conventions (design.md, Kuznetsov, *Elements of Applied Bifurcation Theory*, 3rd ed., §3.5 and
-§8.7): with ``A`` the Jacobian at a Hopf point, ``A q = iω q``, ``Aᵀ p = -iω p``, normalised
-``⟨q, q⟩ = 1`` and ``⟨p, q⟩ = 1`` (``⟨u, v⟩ = ū·v``),
+Conventions (``docs/lyapunov-coefficient.md``; Kuznetsov, *Elements of Applied Bifurcation
+Theory*, 3rd ed., §3.5 and §8.7): with ``A`` the Jacobian at a Hopf point, ``A q = iω q``,
+``Aᵀ p = -iω p``, normalised ``⟨q, q⟩ = 1`` and ``⟨p, q⟩ = 1`` (``⟨u, v⟩ = ū·v``),
 
     c1 = ½ ⟨p, C(q,q,q̄) − 2 B(q, A⁻¹B(q,q̄)) + B(q̄, (2iωI − A)⁻¹ B(q,q))⟩,   l1 = Re(c1)/ω.
 

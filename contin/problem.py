@@ -1,8 +1,8 @@
 """`Problem`: a JAX-differentiable vector field ``f(x, p)`` with named parameters and states.
 
-A problem file defines ``problem = Problem(vector_field, x0=..., params=...)`` (design.md,
-contract 1). :func:`load_problem` resolves a file path, ``module:attr`` or a built-in name from
-``problems/`` (installed as ``contin.problems``).
+A problem file defines ``problem = Problem(vector_field, x0=..., params=...)``
+(``docs/problem-files.md``). :func:`load_problem` resolves a file path, ``module:attr`` or a
+built-in name from ``problems/`` (installed as ``contin.problems``).
 """
 
 from __future__ import annotations

@@ -1,8 +1,8 @@
 """How a run ended: one enum shared by every curve, the brute-force jobs' runs and the CLI.
 
 A :class:`Status` is a ``str`` (``enum.StrEnum``), so ``branch.status == "completed"`` and JSON
-keep working; files store its value. Exit codes (design.md contract 5): 0 for the endings that
-are results, 1 for numerical failures, 130/143 (the signal) for an interrupt.
+keep working; files store its value. Exit codes (``docs/cli.md``, exit statuses): 0 for the
+endings that are results, 1 for numerical failures, 130/143 (the signal) for an interrupt.
 """
 
 from __future__ import annotations

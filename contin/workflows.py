@@ -4,8 +4,8 @@
 each Hopf point with its frequency and type, the cycles born there and their folds; it names the
 *linear critical speed* (the first Hopf point) and the *nonlinear critical speed* (the lowest
 speed where a stable cycle exists on that Hopf point's cycle branch: the lowest fold of cycles
-when the Hopf is subcritical, the Hopf speed itself when it is supercritical — design.md,
-"Critical speeds"), each with its provenance (file and label).
+when the Hopf is subcritical, the Hopf speed itself when it is supercritical; see
+``docs/getting-started.md``, the main job), each with its provenance (file and label).
 
 :func:`hopf_type` follows the Hopf type across a second parameter (``contin hopf-type``): the
 Hopf curve with l1 along it, its GH points, the fold-of-cycles curve over the subcritical

@@ -1,4 +1,4 @@
-"""The ``contin`` command: contract 3 (JSON output, exit statuses, messages)."""
+"""The ``contin`` command: docs/cli.md (JSON output, exit statuses, messages)."""
 
 import json
 import subprocess
@@ -227,7 +227,8 @@ def test_two_parameter_bad_input(tmp_path):
 
 
 def test_simulate_json_contract_and_file(tmp_path):
-    """`contin simulate`: the design.md motion object, the trajectory file, bad input -> 2.
+    """`contin simulate`: the motion object of docs/simulation.md, the trajectory file, bad
+    input -> 2.
     The dead-band normal form at mu = 0.4 (> eta² = 0.25) settles on a period-1 cycle that hits
     each wall once per period: 2 entering crossings of |x| - eta."""
     import h5py

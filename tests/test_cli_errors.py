@@ -493,7 +493,8 @@ def test_a_branch_ends_with_the_status_that_says_why(cli, tmp_path, src, args, s
 
 def test_diverged_and_newton_failed_exit_1_and_keep_the_points(cli, tmp_path):
     """A branch growing without bound (x = 1/mu with a small x_bound) ends "diverged"; the
-    CLI maps diverged and newton_failed to exit 1, the others to 0 (contract 5)."""
+    CLI maps diverged and newton_failed to exit 1, the others to 0 (docs/cli.md, exit
+    statuses)."""
     from contin.cli import exit_code_for
 
     f = tmp_path / "p.py"

@@ -32,7 +32,8 @@ def hopf_speed(kx, lo=20.0, hi=5000.0):
 
 
 def hopf_vectors(Aj):
-    """A q = iωq, Aᵀ p = −iωp with ⟨q, q⟩ = 1, ⟨p, q⟩ = 1 (design.md), by numpy."""
+    """A q = iωq, Aᵀ p = −iωp with ⟨q, q⟩ = 1, ⟨p, q⟩ = 1 (docs/lyapunov-coefficient.md), by
+    numpy."""
     lam, V = np.linalg.eig(Aj)
     i = int(np.argmax(lam.imag * (np.abs(lam.real) < 1e-6)))
     q = V[:, i] / np.linalg.norm(V[:, i])

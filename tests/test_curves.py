@@ -194,3 +194,50 @@ def test_status_is_one_enum_everywhere(tmp_path):
     assert not back.status.failed and not back.status.resumable
     assert contin.Status("newton_failed").failed and contin.Status("max_steps").resumable
     assert eq.to_dict()["status"] == "completed"
+
+
+# -- the CLI: --event, po from an orbit and from a simulation file ---------------------------------
+
+def _cli(*args):
+    from typer.testing import CliRunner
+
+    from contin.cli import app
+
+    r = CliRunner().invoke(app, [str(a) for a in args])
+    return r.exit_code, r.stdout, r.stderr
+
+
+def test_cli_events_and_cycles_from_a_simulation(tmp_path, monkeypatch):
+    """hopf_normal_form at mu = 0.1: the simulation settles on the cycle r² = 2 mu with period
+    2π/(2 + 0.6 mu); `contin po traj.h5` continues it, and the event amplitude_x = 0.6 is at
+    mu = 0.18 (r² = 0.36) — the analytic values."""
+    import json
+
+    monkeypatch.chdir(tmp_path)
+    code, _, err = _cli("simulate", "hopf_normal_form", "--set", "mu=0.1", "--t-end", "200",
+                        "--transient", "150", "--x0", "0.44,0", "-o", "traj.h5", "-q")
+    assert code == 0, err
+    code, out, err = _cli("po", "traj.h5", "--param", "mu", "--stop", "0.3", "--event",
+                          "BIG=amplitude_x-0.6", "--json")
+    assert code == 0, err
+    obj = json.loads(out)
+    ep = obj["special_points"][0]
+    assert ep["data"]["period"] == pytest.approx(TWO_PI / 2.06, rel=1e-8)
+    assert "simulation" in ep["data"]["reason"] or "traj.h5" in ep["data"]["reason"]
+    (big,) = [sp for sp in obj["special_points"] if sp["type"] == "BIG"]
+    assert big["label"] == "BIG1" and big["params"]["mu"] == pytest.approx(0.18, abs=1e-8)
+    # a PROBLEM with --x0 and --period; a FILE:LABEL never takes them; bad events are exit 2
+    code, out, err = _cli("po", "hopf_normal_form", "--x0", "0.45,0", "--period", "3",
+                          "--param", "mu", "--set", "mu=0.1", "--stop", "0.2", "--json")
+    assert code == 0, err
+    assert json.loads(out)["special_points"][0]["data"]["period"] == \
+        pytest.approx(TWO_PI / 2.06, rel=1e-8)
+    for args, why in ((("po", "traj.h5:H1", "--x0", "1,0", "--stop", "1"), "--x0"),
+                      (("po", "hopf_normal_form", "--param", "mu", "--stop", "1"), "--period"),
+                      (("po", "traj.h5", "--stop", "1"), "--param"),
+                      (("eq", "fold", "--param", "mu", "--stop", "0.1", "--event", "SLOW=T-1"),
+                       "only for cycles"),
+                      (("eq", "fold", "--param", "mu", "--stop", "0.1", "--event",
+                        "X_=__import__('os')"), "X_")):
+        code, _, err = _cli(*args)
+        assert code == 2 and why in err and len(err.strip().splitlines()) == 1, (args, err)

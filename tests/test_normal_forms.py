@@ -5,11 +5,12 @@ Every reference here is computed without contin's normal-form code (``contin/nor
 * closed forms (the Hopf normal form, the fold normal form and a linearly transformed copy of it);
 * the Guckenheimer–Holmes planar formula (G&H 1983, eq. (3.4.11)) with derivatives written out by
   hand in numpy, in the real coordinates ``w = (Re z, Im z)`` of contin's normalisation;
-* a hand-coded numpy evaluation of Kuznetsov's formula (Lorenz) and the value quoted in design.md;
+* a hand-coded numpy evaluation of Kuznetsov's formula (Lorenz) and the reference value of
+  docs/lyapunov-coefficient.md;
 * the dynamics: the averaged amplitude equation ``|z|' = Re(c1)|z|³ + O(|z|⁵)`` measured on
   trajectories integrated by scipy (the wheelset of ``problems/aki_wheelset.py``).
 
-Conventions (design.md, "The first Lyapunov coefficient"): ``A q = iωq``, ``Aᵀp = −iωp``,
+Conventions (docs/lyapunov-coefficient.md): ``A q = iωq``, ``Aᵀp = −iωp``,
 ``⟨q, q⟩ = 1``, ``⟨p, q⟩ = 1`` with ``⟨u, v⟩ = ū·v``; ``x − x* ≈ z q + z̄ q̄``.
 """
 
@@ -214,8 +215,9 @@ def _kuznetsov_c1_numpy(J, Bform, Cform, omega):
 
 def test_lorenz_hopf(lorenz):
     """References: r_H = σ(σ+b+3)/(σ−b−1) = 470/19 and ω² = b(σ+r_H) (problems/lorenz.py);
-    c1 ≈ (0.0025555, −0.0276578), l1 ≈ 2.6552e−4 (the example in design.md), and Kuznetsov's
-    formula re-evaluated in numpy with the hand-written second derivatives of the field."""
+    c1 ≈ (0.0025555, −0.0276578), l1 ≈ 2.6552e−4 (the reference of docs/lyapunov-coefficient.md),
+    and Kuznetsov's formula re-evaluated in numpy with the hand-written second derivatives of the
+    field."""
     eq, eq2 = lorenz
     assert "BP1" in eq.labels()
     assert eq.point("BP1").params["r"] == pytest.approx(1.0, rel=1e-8)

@@ -1,4 +1,4 @@
-"""`Problem` and problem loading (contract 1), float64 enforcement."""
+"""`Problem` and problem loading (docs/problem-files.md), float64 enforcement."""
 
 import subprocess
 import sys

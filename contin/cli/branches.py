@@ -69,7 +69,7 @@ def eq_cmd(
     settings = _settings(ds, ds_max, ds_min, max_steps, _parse_direction(direction))
     old = None
     if resume:
-        from ..branch import resumable
+        from ..resume import resumable
         from ..errors import InputError
 
         if not out:
@@ -161,7 +161,8 @@ def po_cmd(
 
     settings = _settings(ds, ds_max, ds_min, max_steps, _parse_direction(direction))
     if resume:
-        from ..branch import load, resume_source
+        from ..branch import load
+        from ..resume import resume_source
 
         if not out:
             raise InputError("--resume needs -o FILE naming the branch file to continue")
@@ -230,8 +231,9 @@ def _po_start(spec, problem, trust, x0, period, param, sets):
         from ..trajectory_files import load_trajectory
 
         data = load_trajectory(spec)
-        prob = problem_for_file(data["identity"], spec, given=problem, trust_changed=trust)
-        guess = periodic_orbit(data)
+        prob = problem_for_file(data["problem_identity"], spec, given=problem,
+                                trust_changed=trust)
+        guess = periodic_orbit(data, problem=prob)
         params = {**guess.params, **overrides}
         prob.check_param(param)
         return "orbit", (prob, guess.x0, guess.period, params, guess.reason)

@@ -93,7 +93,7 @@ def _fail(message: str, code: int, status: str, as_json: bool) -> None:
 
 
 def exit_code_for(status: str) -> int:
-    """The exit status of a finished run (design.md contract 5)."""
+    """The exit status of a finished run (``docs/cli.md``, exit statuses)."""
     from ..status import FAILED
 
     if status == "interrupted":
@@ -259,7 +259,7 @@ def _load_start(spec: str, problem=None, trust: bool = False):
     return sp
 
 
-#: the options every FILE:LABEL command takes (design.md: trust model)
+#: the options every FILE:LABEL command takes (docs/reliability.md: the trust model)
 _PROBLEM_OPTION = typer.Option(None, "--problem", help="the problem file (or module:attr) a "
                                "branch of a user's problem was computed with; contin never "
                                "loads code named in a file")

@@ -16,7 +16,8 @@ import numpy as np
 
 from .. import continuation as cont
 from .._x64 import require_x64
-from ..branch import Branch, SpecialPoint, joined, recorder, resumable, resumed_settings
+from ..branch import Branch, SpecialPoint
+from ..resume import joined, recorder, resumable, resumed_settings
 from ..errors import InputError, NumericalError
 from ..io import RunOutput
 from ..orbits import OrbitMethod, Shooting, method_from_settings
@@ -378,7 +379,8 @@ def _resume_cycles(resume, stop, settings, *, problem, store_orbits, on_point, o
         old = resume
         problem = load_problem(problem) if problem is not None else old.problem
     else:
-        from ..branch import load, resume_source
+        from ..branch import load
+        from ..resume import resume_source
 
         old = load(resume_source(resume), problem=problem)
         problem = old.problem

@@ -26,8 +26,8 @@ import numpy as np
 
 from .. import continuation as cont
 from .._x64 import require_x64
-from ..branch import (Branch, SpecialPoint, joined, recorder, relabel, resumable,
-                      resumed_settings)
+from ..branch import Branch, SpecialPoint, relabel
+from ..resume import joined, recorder, resumable, resumed_settings
 from ..continuation import Point
 from ..errors import InputError, NumericalError
 from ..io import RunOutput
@@ -262,7 +262,8 @@ def equilibria(problem, param: str, stop: float, start=None, settings=None, *,
 
     Returns a :class:`Branch` of kind ``"equilibria"``. Its ``status`` says why it ended
     (``completed``, ``bound``, ``left_window``, ``max_steps``, ``newton_failed``, ``diverged``,
-    ``interrupted``; contract 5), with a ``message``; what was computed up to there is kept.
+    ``interrupted``; ``docs/cli.md``, exit statuses), with a ``message``; what was computed up
+    to there is kept.
 
     >>> eq = equilibria("lorenz", "r", stop=30.0)        # doctest: +SKIP
     >>> eq.special("H", 1).data["l1"]                      # doctest: +SKIP

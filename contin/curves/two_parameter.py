@@ -17,7 +17,8 @@ import numpy as np
 
 from .. import continuation as cont
 from .._x64 import require_x64
-from ..branch import Branch, SpecialPoint, joined, recorder, relabel, resumable, resumed_settings
+from ..branch import Branch, SpecialPoint, relabel
+from ..resume import joined, recorder, resumable, resumed_settings
 from ..continuation import Point, Settings
 from ..errors import InputError
 from ..io import RunOutput
@@ -307,7 +308,8 @@ def continue_curve(cls, start, param: str, stop: float, settings=None, *, log=No
             return branch
     old = resume
     if not isinstance(old, Branch):
-        from ..branch import load, resume_source
+        from ..branch import load
+        from ..resume import resume_source
 
         old = load(resume_source(old), problem=problem, trust_changed_problem=trust_changed_problem)
     p1, p2 = old.varying
