@@ -34,6 +34,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from .errors import InputError
+from .status import Status
 
 if TYPE_CHECKING:
     from .curves.base import Curve
@@ -151,7 +152,6 @@ class Hit:
     converged: bool
 
 
-from .status import Status  # noqa: E402
 
 
 @dataclass
@@ -160,7 +160,7 @@ class Run:
 
     points: list
     hits: list          # (index into points, Hit)
-    status: str         # one of STATUSES
+    status: Status
 
     message: str
     seconds: float
@@ -318,7 +318,7 @@ def run(curve: "Curve", start: Point, correct: Corrector, settings: Settings, st
     parameter's domain, each None or the text of the bound), when ``max_steps`` is reached, when
     the state exceeds ``x_bound`` or becomes non-finite, when the corrector fails at ``ds_min``,
     or when an interrupt is requested (:mod:`contin.interrupt`). The status says which
-    (:data:`STATUSES`). ``on_point(index, point)`` is called for every stored point (progress,
+    (:class:`contin.status.Status`). ``on_point(index, point)`` is called for every stored point (progress,
     files written as the branch grows), ``on_hit(index, hit)`` for every special point.
     """
     from .interrupt import stop_requested

@@ -22,6 +22,7 @@ EXPECTED = {
     "bautin": set(),
     "brusselator": set(),
     "brusselator_1d": {"A", "L"},
+    "cusp_of_cycles": set(),
     "fold": set(),
     "hopf_abs": set(),
     "hopf_deadband": {"eta"},

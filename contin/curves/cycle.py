@@ -29,6 +29,7 @@ import numpy as np
 
 from ..branch import Branch, SpecialPoint, relabel
 from ..continuation import Point
+from ..orbits import floquet
 from ..orbits.base import OrbitMethod
 from ..problem import Problem
 from ..status import Status
@@ -51,7 +52,7 @@ class CycleView:
     def _trajectory(self):
         if self._orbit is None:
             c, u = self._curve, self._pt.u
-            x0 = c.method.start_point(u, c.n)
+            x0 = c.method.start_point(u[:-1], c.n)
             self._orbit = np.asarray(c.fns["orbit"](jnp.asarray(x0), self.T,
                                                     jnp.asarray(c.pvec_at(u))))
         return self._orbit
@@ -193,7 +194,7 @@ class CycleCurve(Curve):
 
     def accept(self, pt: Point) -> None:
         """After an accepted step: the phase condition now refers to this orbit."""
-        self._set_ref(self.method.start_point(pt.u, self.n), self.pvec_at(pt.u))
+        self._set_ref(self.method.start_point(pt.u[:-1], self.n), self.pvec_at(pt.u))
 
     # -- per point -----------------------------------------------------------------------------
     def describe(self, pt: Point) -> dict:
@@ -201,8 +202,7 @@ class CycleCurve(Curve):
         y = pt.u[:-1]
         x0, T, pvec = self.method.start_point(y, n), self.method.period(y, n), self.pvec_at(pt.u)
         mu = self.method.multipliers(self.fns, pt.J, y, pvec, n)
-        i_triv = int(np.argmin(np.abs(mu - 1.0)))
-        triv, rest = mu[i_triv], np.delete(mu, i_triv)
+        triv, rest = floquet.split_trivial(mu)
         extremes = None
         if "summary" in self.fns:  # one integration through the surfaces: extent and extremes
             lo, hi, extremes = self.fns["summary"](jnp.asarray(x0), T, jnp.asarray(pvec))

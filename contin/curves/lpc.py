@@ -73,6 +73,7 @@ class LPCCurve(TwoParameterCurve):
 
     kind = "lpc_curve"
     start_type = "LPC"
+    start_branch_kind = "cycles"
     has_p1_limit = False
     what = "LPC curve"
 

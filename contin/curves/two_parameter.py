@@ -109,8 +109,10 @@ class TwoParameterCurve(Curve):
     ``p2``, the end where ``|p1|`` exceeds ``p1_max`` or leaves its domain, and the branch
     recorded."""
 
-    #: the special-point type a curve of this kind starts from ("H", "LP", "LPC")
+    #: the special-point type a curve of this kind starts from ("H", "LP", "LPC"), and the kind
+    #: of branch such a point is on
     start_type: ClassVar[str] = ""
+    start_branch_kind: ClassVar[str] = "equilibria"
     #: whether ``p1_max`` applies (a limit of the second parameter as ``p1`` grows)
     has_p1_limit: ClassVar[bool] = True
     #: the curve in words, for messages
@@ -321,7 +323,7 @@ def continue_curve(cls, start, param: str, stop: float, settings=None, *, log=No
     prob = prob.with_params(**{k: v for k, v in params.items() if k in prob.params})
     last = SpecialPoint(cls.start_type, cls.start_type, len(old) - 1, params,
                         np.asarray(old.x[-1], float), data, True, tangent=tangent,
-                        branch_kind="cycles" if cls.start_type == "LPC" else "equilibria",
+                        branch_kind=cls.start_branch_kind,
                         param=p1, problem=prob)
     settings = resumed_settings(old, settings)
     if cls.has_p1_limit:

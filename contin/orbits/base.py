@@ -22,10 +22,17 @@ import numpy as np
 
 
 class OrbitMethod(abc.ABC):
-    """A way to compute periodic orbits (shooting, collocation)."""
+    """A way to compute periodic orbits (shooting, collocation): a frozen dataclass whose options
+    include the three every start and ending of a cycle branch reads."""
 
     #: the name stored in files (``settings["orbit_method"]``)
     name: str = ""
+    #: the first orbit's amplitude at a Hopf point (None: from l1 and ``hopf_shift``)
+    initial_amplitude: "float | None" = None
+    #: the relative parameter shift of the first orbit at a Hopf point
+    hopf_shift: float = 2e-3
+    #: the branch ends (diverged) where the period exceeds this multiple of the first period
+    max_period: float = 50.0
 
     # -- the layout of y ----------------------------------------------------------------------
     @abc.abstractmethod

@@ -166,7 +166,7 @@ class Shooting(OrbitMethod):
         from ..nonsmooth import orbit_summary
         from ..normal_forms import bilinear
 
-        key = ("cycles", self.segments, self.steps, self.method, linear)
+        key = (self.name, self.segments, self.steps, self.method, linear)
 
         def build():
             f, n, m, steps, scheme = problem.f, problem.n, self.segments, self.steps, self.method
