@@ -61,7 +61,7 @@ class Motion:
     suggestion: str | None = None
 
     def to_dict(self) -> dict:
-        """The ``"motion"`` object of ``contin simulate --json`` (design.md, contract 3)."""
+        """The ``"motion"`` object of ``contin simulate --json`` (docs/simulation.md)."""
         d = {"type": self.type, "n": self.n, "period": self.period, "impacts": dict(self.impacts)}
         if self.label is not None:
             d["label"] = dict(self.label)

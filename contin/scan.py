@@ -1,4 +1,4 @@
-"""Two-parameter scans by brute-force simulation (design.md: ``simulate / sweep / scan``).
+"""Two-parameter scans by brute-force simulation (``contin scan``, docs/simulation.md).
 
 A grid over two parameters ``x`` (columns) and ``y`` (rows); every cell is simulated with
 :func:`contin.simulate.simulate` and classified with :func:`contin.classify.classify`, and its

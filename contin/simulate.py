@@ -1,5 +1,5 @@
 """Brute-force simulation: trajectories, their Poincaré sections and the impacts on switching
-surfaces (design.md, ``contin simulate``).  What motion a trajectory settles on is
+surfaces (``contin simulate``, docs/simulation.md).  What motion a trajectory settles on is
 :mod:`contin.classify`; sweeps of one parameter are :mod:`contin.sweep`; trajectory files are
 :mod:`contin.trajectory_files`.
 
