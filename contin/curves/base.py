@@ -94,6 +94,17 @@ def coerce_settings(settings) -> Settings:
     return settings
 
 
+def finite_number(value, what: str) -> float:
+    """``value`` as a finite float, else one clear line naming ``what``."""
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise InputError(f"{what} must be a number, got {value!r}") from None
+    if not math.isfinite(v):
+        raise InputError(f"{what} must be finite, got {v}")
+    return v
+
+
 def checked_request(problem, param: str, stop, *, at: dict | None = None,
                     params: dict | None = None, settings=None,
                     allow_same: bool = False) -> Request:
@@ -115,12 +126,7 @@ def checked_request(problem, param: str, stop, *, at: dict | None = None,
         values.update(params)
     if values:
         problem = problem.with_params(**values)
-    try:
-        stop = float(stop)
-    except (TypeError, ValueError):
-        raise InputError(f"stop value must be a number, got {stop!r}") from None
-    if not math.isfinite(stop):
-        raise InputError(f"stop value must be finite, got {stop}")
+    stop = finite_number(stop, "stop value")
     problem.check_value(param, stop, "the stop value")
     start_value = float(problem.params[param])
     if stop == start_value and not allow_same:

@@ -22,7 +22,7 @@ from ..errors import InputError, NumericalError
 from ..io import RunOutput
 from ..orbits import OrbitMethod, Shooting, method_from_settings
 from ..problem import Problem, load_problem
-from .base import checked_request
+from .base import checked_request, finite_number
 from .cycle import CycleCurve, build_branch, hopf_type_from_branch
 from .detect import check_events
 
@@ -290,11 +290,8 @@ def cycles_from_orbit(problem, x0, period: float, param: str, stop: float, setti
     if x0.shape != (problem.n,) or not np.all(np.isfinite(x0)):
         raise InputError(f"the orbit's initial state must be {problem.n} finite numbers "
                          f"({', '.join(problem.state_names)}), got {x0.tolist()}")
-    try:
-        period = float(period)
-    except (TypeError, ValueError):
-        raise InputError(f"the period must be a number, got {period!r}") from None
-    if not (math.isfinite(period) and period > 0):
+    period = finite_number(period, "the period")
+    if not period > 0:
         raise InputError(f"the period must be a positive number (time units), got {period}")
     n = problem.n
     settings = req.settings.resolved(abs(req.stop - p0))

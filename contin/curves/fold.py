@@ -12,7 +12,8 @@ from ..continuation import Point
 from ..normal_forms import complex_form, multilinear
 from ..problem import Problem
 from .detect import Singularity
-from .two_parameter import DOC_FILES, CurveRequest, TwoParameterCurve, continue_curve, first_point
+from .two_parameter import (DOC_FILES, CurveRequest, TwoParameterCurve, continue_curve,
+                            first_point, traced_parameters)
 
 
 def _fold_compiled(problem: Problem):
@@ -21,10 +22,7 @@ def _fold_compiled(problem: Problem):
 
         def residual(u, args):
             x, w = u[:n], u[n:2 * n]
-            s1, s2 = u[2 * n], u[2 * n + 1]
-            p1 = jnp.where(args["log1"], 10.0 ** s1, s1)
-            p2 = jnp.where(args["log"], 10.0 ** s2, s2)
-            pvec = args["p"].at[args["k1"]].set(p1).at[args["k2"]].set(p2)
+            _, pvec = traced_parameters(args, u[2 * n], u[2 * n + 1])
             g = lambda y: f(y, pvec)
             Aw = jax.jvp(g, (x,), (w,))[1]
             return jnp.concatenate([g(x), Aw, (args["c"] @ w - 1.0)[None]])

@@ -30,7 +30,8 @@ from ..continuation import Point
 from ..normal_forms import hopf_coefficients, multilinear, second_lyapunov_coefficient
 from ..problem import Problem
 from .detect import Singularity
-from .two_parameter import DOC_FILES, CurveRequest, TwoParameterCurve, continue_curve, first_point
+from .two_parameter import (DOC_FILES, CurveRequest, TwoParameterCurve, continue_curve,
+                            first_point, traced_parameters)
 
 
 def _compiled(problem: Problem):
@@ -39,10 +40,8 @@ def _compiled(problem: Problem):
 
         def residual(u, args):
             x, qr, qi = u[:n], u[n:2 * n], u[2 * n:3 * n]
-            omega, s1, s2 = u[3 * n] * args["w0"], u[3 * n + 1], u[3 * n + 2]
-            p1 = jnp.where(args["log1"], 10.0 ** s1, s1)
-            p2 = jnp.where(args["log"], 10.0 ** s2, s2)
-            pvec = args["p"].at[args["k1"]].set(p1).at[args["k2"]].set(p2)
+            omega = u[3 * n] * args["w0"]
+            _, pvec = traced_parameters(args, u[3 * n + 1], u[3 * n + 2])
             g = lambda y: f(y, pvec)
             Aqr = jax.jvp(g, (x,), (qr,))[1]
             Aqi = jax.jvp(g, (x,), (qi,))[1]
@@ -232,10 +231,8 @@ def _refine_bt(curve: HopfCurve, pt: Point):
     args = curve.args
 
     def G(z):
-        xx, vv, ww, s1, s2 = z[:n], z[n:2 * n], z[2 * n:3 * n], z[3 * n], z[3 * n + 1]
-        p1 = jnp.where(args["log1"], 10.0 ** s1, s1)
-        p2 = jnp.where(args["log"], 10.0 ** s2, s2)
-        pvec = args["p"].at[args["k1"]].set(p1).at[args["k2"]].set(p2)
+        xx, vv, ww = z[:n], z[n:2 * n], z[2 * n:3 * n]
+        _, pvec = traced_parameters(args, z[3 * n], z[3 * n + 1])
         g = lambda y: f(y, pvec)
         Av = jax.jvp(g, (xx,), (vv,))[1]
         Aw = jax.jvp(g, (xx,), (ww,))[1]

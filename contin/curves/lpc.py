@@ -28,7 +28,8 @@ from ..errors import InputError, NumericalError
 from ..orbits import OrbitMethod, Shooting, method_from_settings
 from ..problem import Problem, load_problem
 from .detect import Singularity
-from .two_parameter import DOC_FILES, CurveRequest, TwoParameterCurve, continue_curve, first_point
+from .two_parameter import (DOC_FILES, CurveRequest, TwoParameterCurve, continue_curve,
+                            first_point, traced_parameters)
 
 
 def _compiled(problem: Problem, method: OrbitMethod):
@@ -37,28 +38,21 @@ def _compiled(problem: Problem, method: OrbitMethod):
     def build():
         shoot = method.compiled(problem, "dense")["residual"]
 
-        def orbit_residual(y, p1, args):
-            pvec = args["p"].at[args["k2"]].set(jnp.where(args["log"], 10.0 ** args["s2"],
-                                                          args["s2"]))
+        def split(u, args):
+            """The orbit unknowns, the null vector, and ``R(·)`` at the point's parameters."""
+            y, w = u[:size], u[size:2 * size]
+            p1, pvec = traced_parameters(args, u[2 * size], u[2 * size + 1])
             sargs = {"p": pvec, "k": args["k1"], "xr": args["xr"], "fr": args["fr"]}
-            return shoot(jnp.concatenate([y, p1[None]]), sargs)
+            return y, w, lambda yy: shoot(jnp.concatenate([yy, p1[None]]), sargs)
 
         def residual(u, args):
-            y, w = u[:size], u[size:2 * size]
-            s1, s2 = u[2 * size], u[2 * size + 1]
-            p1 = jnp.where(args["log1"], 10.0 ** s1, s1)
-            a = {**args, "s2": s2}
-            R = lambda yy: orbit_residual(yy, p1, a)
+            y, w, R = split(u, args)
             Rw = jax.jvp(R, (y,), (w,))[1]
             return jnp.concatenate([R(y), Rw, (args["c"] @ w - 1.0)[None]])
 
         def second(u, args):
             """``R_yy(w, w)`` at the point ``u``: the fold's quadratic term."""
-            y, w = u[:size], u[size:2 * size]
-            s1, s2 = u[2 * size], u[2 * size + 1]
-            p1 = jnp.where(args["log1"], 10.0 ** s1, s1)
-            a = {**args, "s2": s2}
-            R = lambda yy: orbit_residual(yy, p1, a)
+            y, w, R = split(u, args)
             return jax.jvp(lambda z: jax.jvp(R, (z,), (w,))[1], (y,), (w,))[1]
 
         return {"residual": residual,

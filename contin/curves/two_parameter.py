@@ -26,6 +26,16 @@ from ..problem import Problem, load_problem
 from .base import Curve, checked_request
 
 
+def traced_parameters(args: dict, s1, s2):
+    """``(p1, pvec)`` inside a compiled residual: the coordinates ``s1, s2`` (log10 where
+    ``args["log1"]``, ``args["log"]``) as parameter values, set into the parameter vector."""
+    import jax.numpy as jnp
+
+    p1 = jnp.where(args["log1"], 10.0 ** s1, s1)
+    p2 = jnp.where(args["log"], 10.0 ** s2, s2)
+    return p1, args["p"].at[args["k1"]].set(p1).at[args["k2"]].set(p2)
+
+
 def _curve_settings(settings: Settings, span: float, log: bool = False) -> Settings:
     """Step sizes for two-parameter curves. In log10 coordinates the span is a few units while the
     other unknowns (eigenvectors, null vectors, orbits) still move by order one, so the largest
