@@ -27,7 +27,7 @@ import dataclasses
 import math
 import time
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, Callable, Sequence
+from typing import Any, Callable, Sequence
 
 import jax
 import jax.numpy as jnp
@@ -35,9 +35,6 @@ import numpy as np
 
 from .errors import InputError
 from .status import Status
-
-if TYPE_CHECKING:
-    from .curves.base import Curve
 
 #: how often each compiled function was traced (compiled); tests assert a step never recompiles
 trace_counts: collections.Counter = collections.Counter()
@@ -306,7 +303,7 @@ def _locate(correct: Corrector, p0: Point, p1: Point, sigma1: float, test: TestF
     return best, False
 
 
-def run(curve: "Curve", start: Point, correct: Corrector, settings: Settings, stop: float,
+def run(curve, start: Point, correct: Corrector, settings: Settings, stop: float,
         window: tuple[float, float], *, ignore_at_start: Sequence[str] = (),
         on_point: Callable | None = None, first_ds: float | None = None,
         on_hit: Callable | None = None, bounds: tuple = (None, None)) -> Run:

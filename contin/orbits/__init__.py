@@ -1,6 +1,7 @@
 """Orbit methods: how periodic orbits become unknowns and residuals (:class:`OrbitMethod`)."""
 
-from .base import OrbitMethod, method_from_settings
+from .base import OrbitMethod
+from .registry import METHODS, method_from_settings
 from .shooting import Shooting
 
-__all__ = ["OrbitMethod", "Shooting", "method_from_settings"]
+__all__ = ["METHODS", "OrbitMethod", "Shooting", "method_from_settings"]

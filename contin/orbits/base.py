@@ -103,17 +103,3 @@ class OrbitMethod(abc.ABC):
         p = f"{cls.prefix}_"
         return cls(**{k[len(p):]: v for k, v in settings.items()
                       if k.startswith(p) and k[len(p):] in names})
-
-
-def method_from_settings(settings: dict) -> OrbitMethod:
-    """The orbit method a branch file records (files before methods were objects: shooting)."""
-    from .shooting import Shooting
-
-    methods = {"shooting": Shooting}
-    name = settings.get("orbit_method", "shooting")
-    if name not in methods:
-        from ..errors import InputError
-
-        raise InputError(f"unknown orbit method {name!r} in the branch file; known: "
-                         f"{', '.join(methods)}")
-    return methods[name].from_settings(settings)
