@@ -388,7 +388,9 @@ def instrumented_run(fn) -> dict:
     the Hopf start (normal-form prediction), building the Branch; ``other``: the rest (engine
     bookkeeping, predictor, step control). Not the timed runs: the wrappers cost a little."""
     cont = sys.modules["contin.continuation"]
-    cyc = sys.modules["contin.cycles"]
+    cyc = sys.modules["contin.curves.cycle"]
+    start = sys.modules["contin.curves.cycle_start"]
+    detect = sys.modules["contin.curves.detect"]
     acc: dict = {}
     patched = []
 
@@ -410,13 +412,13 @@ def instrumented_run(fn) -> dict:
     wrap(cont.Corrector, "__call__", "corrector")
     wrap(cyc.CycleCurve, "describe", "describe")
     wrap(cyc.CycleCurve, "accept", "accept")
-    for name in ("_lpc_value", "_bpc_value", "_pd_value", "_ns_value", "_lpc_confirm",
-                 "_bpc_confirm", "_pd_confirm", "_ns_confirm", "_bpc_crossed", "_pd_crossed",
-                 "_ns_crossed"):
+    for name in ("_tp", "_pd_value", "_ns_value", "_lpc_confirm", "_bpc_confirm", "_pd_confirm",
+                 "_ns_confirm", "_pd_crossed", "_ns_crossed"):
         if name in cyc.CycleCurve.__dict__:
             wrap(cyc.CycleCurve, name, "test_functions")
-    for name, key in (("_hopf_start", "hopf_start"), ("_build", "build_branch")):
-        wrap(cyc, name, key)
+    wrap(detect.BorderedDeterminant, "value", "test_functions")
+    for name, key in (("_hopf_start", "hopf_start"), ("build_branch", "build_branch")):
+        wrap(start, name, key)
     try:
         total, _ = timed(fn)
     finally:

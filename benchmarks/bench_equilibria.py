@@ -224,8 +224,8 @@ def corrector_diagnostics(E, cont, problem, param, branch, n_calls):
     import jax
     import jax.numpy as jnp
 
-    curve = E.EquilibriumCurve(problem, param, problem.param_vector())
-    settings = E.Settings()
+    curve = E.EquilibriumCurve(problem, problem.param_names.index(param))
+    settings = cont.Settings()
     compiled = curve.fns["correct"]
     i = len(branch) // 2
     u = np.concatenate([branch.x[i], [branch.values[i]]])
@@ -267,7 +267,7 @@ def main(argv=None):
     import jax.numpy as jnp
 
     cont = sys.modules["contin.continuation"]
-    E = sys.modules["contin.equilibria"]  # the module (contin.equilibria is the function)
+    E = sys.modules["contin.curves.equilibrium"]  # the module (contin.equilibria: the function)
 
     # JAX backend start-up, paid once per process, kept out of the first-call numbers
     jax_init_s, _ = timed(lambda: jax.block_until_ready(jax.jit(lambda a: a + 1.0)(jnp.ones(2))))
