@@ -144,6 +144,11 @@ def test_cycles_from_orbit_on_the_bautin_normal_form():
     assert po.x[0, 0] ** 2 + po.x[0, 1] ** 2 == pytest.approx(r2, rel=1e-8)
     assert po.period[0] == pytest.approx(TWO_PI, rel=1e-8)
     assert po.special("LPC", 1).params["beta1"] == pytest.approx(-0.25, abs=1e-7)
+    # past the fold the inner cycle shrinks onto the origin at the Hopf point beta1 = 0: the
+    # branch ends there (no spurious fold where it would pass through the equilibrium)
+    assert [sp.type for sp in po.special_points] == ["EP", "LPC", "EP"]
+    assert po.status == "completed" and "reached a Hopf point" in po.message
+    assert "beta1=" in po.message and abs(float(po.message.split("beta1=")[1].split()[0])) < 1e-6
 
 
 # -- LPC curves: the cusp of cycles -------------------------------------------------------------

@@ -97,6 +97,11 @@ def _section_functions(problem):
     return problem.cached("cycle_section", build)
 
 
+def _ptp(pt: Point) -> float:
+    """The orbit's size: its largest peak-to-peak extent over the states."""
+    return float(np.max(pt.info["extent"][1] - pt.info["extent"][0]))
+
+
 def _section_point(f, x_a, x_b, dt, pvec, h, ha, hb):
     """The zero of ``h`` on the cubic Hermite interpolant of one integration step (``O(dt⁴)``,
     like RK4), by the secant method in the step's fraction."""
@@ -146,6 +151,8 @@ class CycleCurve(Curve):
         self.period0 = float(period0)
         self.events = events or {}
         self._bp = BorderedDeterminant()
+        self.ptp_max = 0.0   # the largest orbit so far (peak-to-peak): a branch that shrinks
+        self._collapse = None  # (parameter, size) where the branch passed through a Hopf point
         self._set_ref(np.asarray(x_ref, float), self.pvec)
 
     # -- declared special points -----------------------------------------------------------------
@@ -195,6 +202,8 @@ class CycleCurve(Curve):
     def accept(self, pt: Point) -> None:
         """After an accepted step: the phase condition now refers to this orbit."""
         self._set_ref(self.method.start_point(pt.u[:-1], self.n), self.pvec_at(pt.u))
+        if pt.info:
+            self.ptp_max = max(self.ptp_max, _ptp(pt))
 
     # -- per point -----------------------------------------------------------------------------
     def describe(self, pt: Point) -> dict:
@@ -227,9 +236,17 @@ class CycleCurve(Curve):
                     f"{self.method.max_period:g} times the first period {self.period0:.6g}): the "
                     f"branch approaches a homoclinic orbit (or the period diverges) near "
                     f"{self.param_name}={pt.u[-1]:.10g}")
-        ptp = float(np.max(pt.info["extent"][1] - pt.info["extent"][0]))
+        ptp = _ptp(pt)
         biggest = float(np.max(np.abs(pt.info["multipliers"])))
         scale = max(1.0, float(np.max(np.abs(pt.u[: self.n]))))
+        if self._collapse is None and self._shrunk(pt) and ptp >= 1e-9 * scale:
+            self._collapse = (float(pt.u[-1]), ptp)
+        if self._collapse is not None:
+            where, size = self._collapse
+            return (Status.COMPLETED, f"the cycles shrink onto an equilibrium near "
+                    f"{self.param_name}={where:.10g} (peak-to-peak {size:.2e}, "
+                    f"{size / self.ptp_max:.1e} of the largest on the branch): the branch has "
+                    "reached a Hopf point")
         if ptp < 1e-9 * scale:
             return (Status.NEWTON_FAILED, f"the orbit collapsed onto an equilibrium at "
                     f"{self.param_name}={pt.u[-1]:.10g} (peak-to-peak {ptp:.2e}): the "
@@ -268,7 +285,17 @@ class CycleCurve(Curve):
         return float(pt.t[-1])
 
     def _lpc_confirm(self, pt: Point):
+        if self._shrunk(pt):
+            # t_p turns where the branch passes through a Hopf point (the orbit shrinks to the
+            # equilibrium and comes out phase-shifted): no fold; the branch ends there
+            self._collapse = (float(pt.u[-1]), _ptp(pt))
+            return None
         return self._data(pt), abs(pt.t[-1]) < 1e-7
+
+    def _shrunk(self, pt: Point) -> bool:
+        """The orbit has shrunk to a thousandth of the largest one on the branch: the cycles
+        are collapsing onto an equilibrium (a Hopf point)."""
+        return self.ptp_max > 0 and _ptp(pt) < 1e-3 * self.ptp_max
 
     # -- BPC ------------------------------------------------------------------------------------
     def _bpc_confirm(self, pt: Point):
