@@ -105,9 +105,10 @@ def test_multiple_shooting_reproduces_the_wheelset_fold_of_cycles(wheelset_lpcs)
 
 
 def test_a_branch_from_a_user_orbit_reaches_the_same_fold(wheelset_lpcs):
-    """A state and a period guessed near the large stable hunting cycle at v = 300 m/s (a stored
-    orbit of the default branch, moved by 0.1 % and with its period 0.5 % off): Newton corrects it,
-    and the branch continued down in v folds at the default branch's LPC to 1e-6 m/s."""
+    """A state and a period guessed near the large stable hunting cycle (the stable orbit of the
+    default branch nearest 300 m/s — 240 m/s on this 60-step branch — moved by 0.1 % and with its
+    period 0.5 % off): Newton corrects it, and the branch continued down in v folds at the default
+    branch's LPC to 1e-6 m/s."""
     _, one, _ = wheelset_lpcs
     i = int(np.argmin(np.abs(one.values - 300.0) + 1e9 * ~one.stable))
     x0 = one.x[i] * 1.001
