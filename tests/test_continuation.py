@@ -23,7 +23,7 @@ class Circle(Curve):
     def __init__(self, radius):
         self.args = {"R": jnp.asarray(radius)}
 
-    def tests(self):
+    def monitored(self):
         return {"ty": lambda pt: float(pt.t[1])}
 
     def singularities(self):

@@ -3,7 +3,7 @@ request once (:func:`checked_request`).
 
 The engine (:func:`contin.continuation.run`) asks a curve for exactly what is declared here: the
 index of the continued coordinate in ``u``, its name, how many leading components of ``u`` are
-states, ``describe`` (host-side data per point), its test functions and special points
+states, ``describe`` (host-side data per point), its monitored test functions and special points
 (:mod:`contin.curves.detect`), and three hooks with defaults — ``accept`` (after each accepted
 step: e.g. a new phase condition), ``check`` (an ending the engine cannot see: ``(Status,
 message)`` or None) and ``shown`` (the continued coordinate as the user reads it, e.g. undoing a
@@ -41,8 +41,9 @@ class Curve(abc.ABC):
     def describe(self, pt: Point) -> dict:
         """Host-side data of a converged point (eigenvalues, multipliers, stability, ...)."""
 
-    def tests(self) -> dict:
-        """The named scalar test functions ``{name: value(pt)}``."""
+    def monitored(self) -> dict:
+        """The named scalar test functions the engine monitors for sign changes,
+        ``{name: value(pt)}`` (not ``tests``: a name pytest would take for a test)."""
         return {}
 
     def singularities(self) -> tuple:
@@ -51,10 +52,10 @@ class Curve(abc.ABC):
 
     @property
     def test_functions(self) -> list:
-        """The engine's test functions: built once from :meth:`tests` and
+        """The engine's test functions: built once from :meth:`monitored` and
         :meth:`singularities`."""
         if getattr(self, "_engine_tests", None) is None:
-            self._engine_tests = engine_tests(self.tests(), self.singularities())
+            self._engine_tests = engine_tests(self.monitored(), self.singularities())
         return self._engine_tests
 
     def accept(self, pt: Point) -> None:

@@ -156,7 +156,7 @@ class CycleCurve(Curve):
         self._set_ref(np.asarray(x_ref, float), self.pvec)
 
     # -- declared special points -----------------------------------------------------------------
-    def tests(self) -> dict:
+    def monitored(self) -> dict:
         out = {"tp": self._tp, "bp": self._bp.value, "pd": self._pd_value, "ns": self._ns_value}
         for j in range(len(self.problem.surface_names)):
             for col, which in ((0, "max"), (1, "min")):

@@ -124,7 +124,7 @@ class EquilibriumCurve(Curve):
         self.n_eig = eigenvalues if eigenvalues and eigenvalues < problem.n - 2 else None
         self.events = events or {}
 
-    def tests(self) -> dict:
+    def monitored(self) -> dict:
         out = {"tp": self._lp_value, "bp": self._bp.value, "hopf": self._hopf_value}
         out.update(self._event_parts()[0])
         return out

@@ -52,7 +52,7 @@ class FoldCurve(TwoParameterCurve):
         self.refs = None
         self._set_c(c)
 
-    def tests(self) -> dict:
+    def monitored(self) -> dict:
         return {"a": self._cp_value, "pv": self._fbt_value, "zh": self._fzh_value}
 
     def singularities(self) -> tuple:

@@ -73,7 +73,7 @@ class HopfCurve(TwoParameterCurve):
         self._set_c(c)
         self._det_scale = None
 
-    def tests(self) -> dict:
+    def monitored(self) -> dict:
         return {"re_c1": self._gh_value, "det": self._zh_value, "omega": self._bt_value}
 
     def singularities(self) -> tuple:

@@ -83,7 +83,7 @@ class LPCCurve(TwoParameterCurve):
         self._psi_ref = None
         self._set(x_ref, c, self.pvec)
 
-    def tests(self) -> dict:
+    def monitored(self) -> dict:
         return {"a": self._cpc_value}
 
     def singularities(self) -> tuple:

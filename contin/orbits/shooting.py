@@ -1,4 +1,5 @@
-"""Shooting (:class:`Shooting`, an :class:`~contin.orbits.base.OrbitMethod`): residuals for periodic orbits of autonomous systems, with the period as an unknown.
+"""Shooting (:class:`Shooting`, an :class:`~contin.orbits.base.OrbitMethod`): residuals for
+periodic orbits of autonomous systems, with the period as an unknown.
 
 Single shooting (``m = 1``): unknowns ``u = (x0, T, p)``,
 
