@@ -20,13 +20,13 @@ from .branch import Branch, SpecialPoint, load
 from .continuation import Settings
 from .curves import cycles, cycles_from_orbit, equilibria, fold_curve, hopf_curve, lpc_curve
 from .errors import ContinError, InputError, NumericalError
-from .orbits import OrbitMethod, Shooting
+from .orbits import Collocation, OrbitMethod, Shooting
 from .problem import Problem, builtin_problems, load_problem
 from .status import Status
 from .workflows import analyze, hopf_type
 
 __all__ = [
-    "Branch", "ContinError", "InputError", "NumericalError", "OrbitMethod", "Problem",
+    "Branch", "Collocation", "ContinError", "InputError", "NumericalError", "OrbitMethod", "Problem",
     "Settings", "Shooting", "SpecialPoint", "Status", "analyze", "builtin_problems", "cycles",
     "cycles_from_orbit", "equilibria",
     "fold_curve", "hopf_curve", "hopf_type", "lpc_curve", "load", "load_problem",

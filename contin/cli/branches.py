@@ -85,12 +85,25 @@ def eq_cmd(
     _finish(branch, as_json, columns, quiet)
 
 
-def _shooting(segments, steps, method, linear, amplitude, max_period):
-    from ..orbits import Shooting
+def _shooting(segments, steps, method, linear, amplitude, max_period, ntst=None, ncol=None):
+    """The orbit method of ``po``: Shooting with the integrator ``--method rk4|dopri5``, or
+    ``--method collocation`` (``--ntst``, ``--ncol``)."""
+    from ..errors import InputError
+    from ..orbits import Collocation, Shooting
 
+    common = dict(initial_amplitude=amplitude, max_period=max_period)
+    if method == "collocation":
+        given = [name for name, v in (("--segments", segments), ("--steps", steps),
+                                      ("--linear", linear)) if v is not None]
+        if given:
+            raise InputError(f"{', '.join(given)} belong to shooting; with --method collocation "
+                             "use --ntst and --ncol")
+        kw = {k: v for k, v in dict(ntst=ntst, ncol=ncol, **common).items() if v is not None}
+        return Collocation(**kw)
+    if ntst is not None or ncol is not None:
+        raise InputError("--ntst and --ncol belong to --method collocation")
     kw = {k: v for k, v in dict(segments=segments, steps=steps, method=method, linear=linear,
-                                initial_amplitude=amplitude,
-                                max_period=max_period).items() if v is not None}
+                                **common).items() if v is not None}
     return Shooting(**kw)
 
 
@@ -116,7 +129,12 @@ def po_cmd(
     segments: Optional[int] = typer.Option(None, "--segments", min=1, help="shooting segments"),
     steps: Optional[int] = typer.Option(None, "--steps", min=4, help="integration steps per "
                                         "period"),
-    method: Optional[str] = typer.Option(None, "--method", help="rk4 or dopri5"),
+    method: Optional[str] = typer.Option(None, "--method", help="rk4 or dopri5 (shooting's "
+                                         "integrator), or collocation"),
+    ntst: Optional[int] = typer.Option(None, "--ntst", min=2, help="collocation: mesh "
+                                       "intervals (default 40)"),
+    ncol: Optional[int] = typer.Option(None, "--ncol", min=1, max=7, help="collocation: "
+                                       "Gauss points per interval (default 4)"),
     linear: Optional[str] = typer.Option(None, "--linear", help="dense, gmres or auto"),
     amplitude: Optional[float] = typer.Option(None, "--initial-amplitude", help="the first "
                                               "orbit's amplitude (max deviation from the Hopf "
@@ -176,7 +194,7 @@ def po_cmd(
                             on_point=prog.on_point, output=out)
         _finish(branch, as_json, columns, quiet)
         return
-    sh = _shooting(segments, steps, method, linear, amplitude, max_period)
+    sh = _shooting(segments, steps, method, linear, amplitude, max_period, ntst, ncol)
     kind, start = _po_start(start_from, problem, trust, x0, period, param, set_)
     if kind == "point":
         sp = start

@@ -153,7 +153,8 @@ class CycleCurve(Curve):
         self._bp = BorderedDeterminant()
         self.ptp_max = 0.0   # the largest orbit so far (peak-to-peak): a branch that shrinks
         self._collapse = None  # (parameter, size) where the branch passed through a Hopf point
-        self._set_ref(np.asarray(x_ref, float), self.pvec)
+        self._set_ref(method.reference_at(self.fns, np.asarray(x_ref, float), self.period0,
+                                          self.pvec, self.n))
 
     # -- declared special points -----------------------------------------------------------------
     def monitored(self) -> dict:
@@ -189,10 +190,11 @@ class CycleCurve(Curve):
         return event_singularities(self.events, arguments, self._data)
 
     # -- arguments ---------------------------------------------------------------------------
-    def _set_ref(self, xr, pvec):
-        fr = np.asarray(self.fns["f"](jnp.asarray(xr), jnp.asarray(pvec)))
+    def _set_ref(self, ref: dict):
+        """The residual's args: all parameters, the continued one's index, and the method's
+        description of the phase condition's reference orbit (``reference_args``)."""
         self.args = {"p": jnp.asarray(self.pvec), "k": jnp.asarray(self.k, dtype=jnp.int32),
-                     "xr": jnp.asarray(xr), "fr": jnp.asarray(fr)}
+                     **ref}
 
     def pvec_at(self, u) -> np.ndarray:
         p = self.pvec.copy()
@@ -201,7 +203,8 @@ class CycleCurve(Curve):
 
     def accept(self, pt: Point) -> None:
         """After an accepted step: the phase condition now refers to this orbit."""
-        self._set_ref(self.method.start_point(pt.u[:-1], self.n), self.pvec_at(pt.u))
+        self._set_ref(self.method.reference_args(self.fns, pt.u[:-1], self.pvec_at(pt.u),
+                                                 self.n))
         if pt.info:
             self.ptp_max = max(self.ptp_max, _ptp(pt))
 

@@ -3,7 +3,7 @@ residual, and how its Floquet multipliers are read off.
 
 The cycle curve (:mod:`contin.curves.cycle`) and the fold-of-cycles curve
 (:mod:`contin.curves.lpc`) know only this protocol; :class:`contin.Shooting` is the first
-implementation and collocation the second to come. The continuation vector of a cycle is
+implementation and :class:`contin.Collocation` the second. The continuation vector of a cycle is
 ``u = (y, p)`` with ``y`` the method's ``size(n)`` orbit unknowns (their layout is the method's
 business) and ``p`` the continued parameter; the residual has ``size(n)`` rows (the orbit's
 equations and one phase condition), so ``R_y`` is square, as the LPC curve needs.
@@ -60,6 +60,18 @@ class OrbitMethod(abc.ABC):
     def push(self, w: np.ndarray, n: int) -> np.ndarray:
         """A direction in ``y`` that moves the phase origin along the state direction ``w``
         (switching onto the period-doubled orbit)."""
+
+    # -- the phase condition's reference ---------------------------------------------------------
+    @abc.abstractmethod
+    def reference_args(self, fns: dict, y: np.ndarray, pvec, n: int) -> dict:
+        """The traced arguments of the residual that describe the reference orbit ``y`` of the
+        phase condition (the previous orbit); the cycle curve sets them after every accepted
+        step, next to ``p`` and ``k``."""
+
+    def reference_at(self, fns: dict, x0, period: float, pvec, n: int) -> dict:
+        """:meth:`reference_args` of the orbit through ``x0`` with period ``period`` (where a
+        branch starts: only a state and a period are known)."""
+        return self.reference_args(fns, self.unknowns(fns, x0, period, pvec, n), pvec, n)
 
     # -- compiled functions and multipliers -----------------------------------------------------
     @abc.abstractmethod

@@ -6,10 +6,11 @@ from __future__ import annotations
 
 from ..errors import InputError
 from .base import OrbitMethod
+from .collocation import Collocation
 from .shooting import Shooting
 
 #: name in files -> the method's class
-METHODS = {"shooting": Shooting}
+METHODS = {"shooting": Shooting, "collocation": Collocation}
 
 
 def method_from_settings(settings: dict) -> OrbitMethod:

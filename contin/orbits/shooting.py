@@ -161,6 +161,16 @@ class Shooting(OrbitMethod):
     def doubled(self) -> "Shooting":
         return dataclasses.replace(self, steps=2 * self.steps)
 
+    # -- the phase condition's reference ---------------------------------------------------------
+    def reference_args(self, fns, y, pvec, n) -> dict:
+        """``xr``: the reference orbit's initial point, ``fr = f(xr)``."""
+        return self.reference_at(fns, self.start_point(y, n), self.period(y, n), pvec, n)
+
+    def reference_at(self, fns, x0, period, pvec, n) -> dict:
+        xr = np.asarray(x0, float)
+        fr = np.asarray(fns["f"](jnp.asarray(xr), jnp.asarray(pvec)))
+        return {"xr": jnp.asarray(xr), "fr": jnp.asarray(fr)}
+
     # -- compiled functions ----------------------------------------------------------------------
     def compiled(self, problem, linear: str) -> dict:
         from .. import continuation as cont
