@@ -136,7 +136,7 @@ class CycleCurve(Curve):
     kind = "cycles"
 
     def __init__(self, problem: Problem, k: int, method: OrbitMethod, x_ref, period0: float,
-                 events: dict | None = None):
+                 events: dict | None = None, y_ref=None):
         self.problem = problem
         self.k = k
         self.param_name = problem.param_names[k]
@@ -153,7 +153,11 @@ class CycleCurve(Curve):
         self._bp = BorderedDeterminant()
         self.ptp_max = 0.0   # the largest orbit so far (peak-to-peak): a branch that shrinks
         self._collapse = None  # (parameter, size) where the branch passed through a Hopf point
-        self._set_ref(method.reference_at(self.fns, np.asarray(x_ref, float), self.period0,
+        # the phase condition's first reference: the orbit's unknowns when known (a resume),
+        # else the orbit through x_ref with the first period
+        self._set_ref(method.reference_args(self.fns, np.asarray(y_ref, float), self.pvec, self.n)
+                      if y_ref is not None else
+                      method.reference_at(self.fns, np.asarray(x_ref, float), self.period0,
                                           self.pvec, self.n))
 
     # -- declared special points -----------------------------------------------------------------
@@ -267,8 +271,8 @@ class CycleCurve(Curve):
                         f"period {T:.6g}): the branch is probably approaching a homoclinic "
                         "orbit; more shooting segments extend it")
             return (Status.NEWTON_FAILED, f"the trivial Floquet multiplier is "
-                    f"{pt.info['trivial_error']:.2e} away from 1: the integration is too coarse "
-                    "(raise --steps or --segments; in Python Shooting(steps=..., segments=...))")
+                    f"{pt.info['trivial_error']:.2e} away from 1: the discretisation is too "
+                    f"coarse ({self.method.refine_hint})")
         return None
 
     def _data(self, pt: Point) -> dict:

@@ -364,7 +364,7 @@ def _follow(curve, first, correct, stop, window, ignore, reason, settings, start
     worst = float(np.max(branch.trivial_error))
     if worst > 1e-5:
         warnings.warn(f"the trivial Floquet multiplier is up to {worst:.2e} away from 1 on this "
-                      "branch: the multipliers are inaccurate; raise --steps (Shooting(steps=...))",
+                      f"branch: the multipliers are inaccurate ({curve.method.refine_hint})",
                       RuntimeWarning, stacklevel=4)
     return branch
 
@@ -399,7 +399,7 @@ def _resume_cycles(resume, stop, settings, *, problem, store_orbits, on_point, o
     with (RunOutput(output, checkpoint_seconds, resuming=True) if output
           else contextlib.nullcontext()) as out:
         curve = CycleCurve(problem, req.k, method, np.asarray(old.x[-1], float),
-                           float(old.period[0]), events)
+                           float(old.period[0]), events, y_ref=np.asarray(old.u[-1], float)[:-1])
         correct = cont.Corrector(curve.fns["correct"], curve, settings)
         first = correct(np.asarray(old.u[-1], float), np.asarray(old.tangent[-1], float), 0.0)
         if first is None:

@@ -42,7 +42,7 @@ def _compiled(problem: Problem, method: OrbitMethod):
             """The orbit unknowns, the null vector, and ``R(·)`` at the point's parameters."""
             y, w = u[:size], u[size:2 * size]
             p1, pvec = traced_parameters(args, u[2 * size], u[2 * size + 1])
-            sargs = {"p": pvec, "k": args["k1"], "xr": args["xr"], "fr": args["fr"]}
+            sargs = {"p": pvec, "k": args["k1"], **args["ref"]}
             return y, w, lambda yy: shoot(jnp.concatenate([yy, p1[None]]), sargs)
 
         def residual(u, args):
@@ -71,7 +71,7 @@ class LPCCurve(TwoParameterCurve):
     has_p1_limit = False
     what = "LPC curve"
 
-    def __init__(self, req: CurveRequest, method: OrbitMethod, x_ref, c):
+    def __init__(self, req: CurveRequest, method: OrbitMethod, y_ref, c):
         n = req.problem.n
         self.method = method
         self.size = method.size(n)
@@ -81,7 +81,7 @@ class LPCCurve(TwoParameterCurve):
         self.orbit_fns = method.compiled(req.problem, "dense")
         self.ptp0 = None
         self._psi_ref = None
-        self._set(x_ref, c, self.pvec)
+        self._set(y_ref, c, self.pvec)
 
     def monitored(self) -> dict:
         return {"a": self._cpc_value}
@@ -89,16 +89,16 @@ class LPCCurve(TwoParameterCurve):
     def singularities(self) -> tuple:
         return (Singularity("CPC", ("a",), confirm=self._cpc_confirm),)
 
-    def _set(self, xr, c, pvec):
-        xr = np.asarray(xr, float)
-        fr = np.asarray(self.orbit_fns["f"](jnp.asarray(xr), jnp.asarray(pvec)))
+    def _set(self, y, c, pvec):
+        """The traced arguments: the parameters, the orbit method's reference orbit ``y`` of the
+        phase condition (``ref``), and the normalisation ``c`` of the null vector."""
         c = np.asarray(c, float)
-        self.args = {**self.parameter_args(), "xr": jnp.asarray(xr), "fr": jnp.asarray(fr),
-                     "c": jnp.asarray(c / (c @ c))}
+        ref = self.method.reference_args(self.orbit_fns, np.asarray(y, float), pvec, self.n)
+        self.args = {**self.parameter_args(), "ref": ref, "c": jnp.asarray(c / (c @ c))}
 
     def accept(self, pt: Point) -> None:
         N = self.size
-        self._set(self.method.start_point(pt.u[:N], self.n), pt.u[N:2 * N], self.pvec_at(pt.u))
+        self._set(pt.u[:N], pt.u[N:2 * N], self.pvec_at(pt.u))
         self._psi_ref = pt.info.get("psi")
 
     def describe(self, pt: Point) -> dict:
@@ -180,15 +180,13 @@ class LPCCurve(TwoParameterCurve):
                              "branch's method=) to start an LPC curve from it")
         holder = type("Args", (), {})()
         holder.args = {"p": jnp.asarray(pvec), "k": jnp.asarray(req.k1, dtype=jnp.int32),
-                       "xr": jnp.asarray(start.x, dtype=float),
-                       "fr": jnp.asarray(orbit_fns["f"](jnp.asarray(start.x, dtype=float),
-                                                        jnp.asarray(pvec)))}
+                       **method.reference_at(orbit_fns, np.asarray(start.x, float), T0, pvec, n)}
         sc = cont.Corrector(orbit_fns["correct"], holder, req.settings)
         pt = sc(np.append(y0, p1_0), t_lpc, 0.0)
         if pt is None:
             raise NumericalError(f"Newton's method did not converge on the orbit of {start.label}")
         w = np.linalg.svd(pt.J[:, :N])[2][-1]
-        curve = cls(req, method, method.start_point(pt.u[:N], n), w)
+        curve = cls(req, method, pt.u[:N], w)
         u0 = np.concatenate([pt.u[:N], w / (w @ w), [req.s1(p1_0), req.s_start]])
         first = first_point(curve, u0, f"Newton's method did not converge on the LPC curve at "
                             f"{start.label}; is it a simple fold of cycles?")

@@ -27,6 +27,8 @@ class OrbitMethod(abc.ABC):
 
     #: the name stored in files (``settings["orbit_method"]``)
     name: str = ""
+    #: how to make the discretisation finer, in the CLI's and Python's words (for messages)
+    refine_hint: str = "a finer discretisation"
     #: the first orbit's amplitude at a Hopf point (None: from l1 and ``hopf_shift``)
     initial_amplitude: "float | None" = None
     #: the relative parameter shift of the first orbit at a Hopf point

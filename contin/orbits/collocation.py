@@ -130,6 +130,7 @@ class Collocation(OrbitMethod):
 
     name = "collocation"
     prefix = "collocation"
+    refine_hint = "raise --ntst; in Python Collocation(ntst=...)"
 
     def __post_init__(self):
         if int(self.ntst) != self.ntst or self.ntst < 2:

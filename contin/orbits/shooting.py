@@ -105,6 +105,7 @@ class Shooting(OrbitMethod):
 
     name = "shooting"
     prefix = "shooting"
+    refine_hint = "raise --steps or --segments; in Python Shooting(steps=..., segments=...)"
 
     def __post_init__(self):
         if self.segments < 1:
