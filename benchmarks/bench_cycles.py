@@ -65,9 +65,10 @@ Three parts, each run in this one process (one case of part (b) in a subprocess,
 
 (c) ``segments``: the wheelset branch of (a) with ``Shooting(segments=m)``, m = 1, 2, 4, 8 (400 RK4
     steps per period in all, 400/m per segment: the same discrete flow map, so the branches must
-    agree to the Newton tolerance). ``per_point_ms`` (best post-compile run / points),
-    ``ratio`` = multiple / single per point, ``first_call_s``, the LPC speed and its difference
-    from single shooting.
+    agree to the Newton tolerance), and with ``Collocation(ntst=20, ncol=4)`` (the second orbit
+    method: another discretisation, so its LPC differs by its discretisation error).
+    ``per_point_ms`` (best post-compile run / points), ``ratio`` = this method / single shooting
+    per point, ``first_call_s``, the LPC speed and its difference from single shooting.
 
 Timings are ``time.perf_counter`` wall times on whatever JAX backend is active (``environment``
 in the JSON line), float64. On a small shared machine single numbers move by tens of percent
@@ -381,6 +382,18 @@ def run_worker(N, linear, source, repeats, timeout):
     return json.loads(lines[-1])
 
 
+#: the collocation row of part (c): AUTO's default NCOL=4 on 20 mesh intervals
+COLLOCATION = "colloc20x4"
+
+
+def orbit_method(m):
+    """Part (c)'s orbit method: ``Shooting(segments=m)`` for an integer, else collocation."""
+    import contin
+
+    return contin.Shooting(segments=m) if isinstance(m, int) else contin.Collocation(ntst=20,
+                                                                                     ncol=4)
+
+
 def instrumented_run(fn) -> dict:
     """Run ``fn`` (one ``contin.cycles`` call) once with timers wrapped around contin's parts:
     seconds in the corrector calls (compiled Newton + tangent, transfer, Point), ``describe``
@@ -448,7 +461,8 @@ def main(argv=None):
     repeats = args.repeats or (1 if args.quick else 3)
     sizes = ([int(s) for s in args.sizes.split(",")] if args.sizes
              else [8, 32, 128] if args.quick else [8, 32, 128, 256, 512, 2000])
-    segments = (1, 4) if args.quick else (1, 2, 4, 8)
+    # shooting with m segments, and collocation (ntst x ncol) through the same OrbitMethod seam
+    segments = (1, 4, COLLOCATION) if args.quick else (1, 2, 4, 8, COLLOCATION)
     dense_cap = 5.0 if args.quick else 20.0
     t_start = time.perf_counter()
 
@@ -479,8 +493,7 @@ def main(argv=None):
         def cycles_run(m=1, stamps=None):
             on_point = (lambda i, pt: stamps.append(time.perf_counter())) if stamps is not None \
                 else None
-            return contin.cycles(h, stop=200.0, shooting=contin.Shooting(segments=m),
-                                 on_point=on_point)
+            return contin.cycles(h, stop=200.0, method=orbit_method(m), on_point=on_point)
 
         def measure_branch(m):
             n0 = traces()
@@ -639,7 +652,8 @@ def main(argv=None):
                 continue
             b = mc["branch"]
             lp = [sp for sp in b.special_points if sp.type == "LPC"]
-            rows_c.append({"segments": m, "unknowns": 4 * m + 2, "points": len(b),
+            rows_c.append({"segments": m, "unknowns": orbit_method(m).size(4) + 1,
+                           "points": len(b),
                            "first_call_s": mc["first_s"], "run_s": mc["run_s"],
                            "compile_s": mc["first_s"] - mc["run_s"],
                            "per_point_ms": mc["run_s"] / len(b) * 1e3,
@@ -717,16 +731,17 @@ def main(argv=None):
           f"{f(cb.get('largest_gmres_rss_mb'), '{:.0f}', 0)} MB (of which import contin + JAX start: "
           f"{f(cb.get('rss_baseline_mb'), '{:.0f}', 0)} MB)")
     print()
-    print("(c) single vs multiple shooting, wheelset branch (400 RK4 steps per period in all)")
+    print("(c) orbit methods on the wheelset branch: shooting with m segments (400 RK4 steps per "
+          f"period in all) and {COLLOCATION}")
     hdr = ("segments  unknowns  points  first_call_s  per_point_ms  ratio  corrector_calls  "
            "LPC_v          dv_vs_m1")
     print(hdr)
     print("-" * len(hdr))
     for r in rows_c:
         if "error" in r:
-            print(f"{r['segments']:>8d}  FAILED: {r['error']}")
+            print(f"{str(r['segments']):>8}  FAILED: {r['error']}")
             continue
-        print(f"{r['segments']:>8d}{r['unknowns']:>10d}{r['points']:>8d}{r['first_call_s']:>14.3f}"
+        print(f"{str(r['segments']):>8}{r['unknowns']:>10d}{r['points']:>8d}{r['first_call_s']:>14.3f}"
               f"{r['per_point_ms']:>14.2f}{r['ratio']:>7.2f}{r['corrector_calls']:>17d}  "
               f"{f(r['lpc_v'], '{:.9f}', 13)}  {f(r.get('lpc_dv'), '{:+.1e}', 8)}")
     print()
