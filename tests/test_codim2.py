@@ -146,7 +146,7 @@ def ab_bt_B(beta=2.0):
         x2 = ab_fold_x2(k, -1.0)
         x1 = k * x2
         return -1 - x1 / (1 - x1) - (1 + beta) + B * x1
-    return brentq(trace, 12.0 + 1e-9, 30.0, xtol=1e-14)
+    return brentq(trace, 4 * (1 + beta) + 1e-9, 40.0, xtol=1e-14)   # above the cusp B = 4(1 + β)
 
 
 def test_ab_fold_curve_cusp_and_bogdanov_takens():
@@ -244,6 +244,20 @@ def test_ab_hopf_curve_ends_at_the_bogdanov_takens_point():
     assert bt.params["B"] == pytest.approx(ab_bt_B(), rel=1e-6)
     assert len(hc.special("GH")) == 1 and np.all(hc.omega > -1e-12)
     assert bt.index == len(hc) - 1
+
+
+def test_bogdanov_takens_refinement_is_not_reused_across_curves():
+    """Two Hopf curves of `ab` on one problem object (the compiled BT system is cached per
+    problem): the second, at β = 2.5, must find its own BT point, not the first's at β = 2."""
+    eq2 = contin.equilibria("ab", "D", stop=0.15)
+    contin.hopf_curve(eq2.special("H", 1), "B", stop=3.0)
+    p25 = eq2.problem.with_params(beta=2.5)          # shares the compiled functions' cache
+    eq25 = contin.equilibria(p25, "D", stop=0.15)
+    hc = contin.hopf_curve(eq25.special("H", 1), "B", stop=30.0)   # its BT is above B = 14
+    (bt,) = hc.special("BT")
+    assert bt.converged
+    assert bt.params["B"] == pytest.approx(ab_bt_B(2.5), rel=1e-6)
+    assert abs(ab_bt_B(2.5) - ab_bt_B()) > 0.1       # the two BT points are far apart
 
 
 def test_lpc_curve_born_at_the_gh_point(wheelset_h, wheelset_lpc):

@@ -213,6 +213,21 @@ class HopfCurve(TwoParameterCurve):
         return {"omega": float(old.omega[-1])}, None
 
 
+def _bt_system(f, n: int) -> dict:
+    """The Bogdanov–Takens system ``G(z, args, c)`` and its Jacobian, compiled once per problem:
+    the curve's parameters (``args``) and the normalisation ``c`` are traced arguments, so every
+    curve and every BT point reuses them without baking in the first one's."""
+    def G(z, args, c):
+        xx, vv, ww = z[:n], z[n:2 * n], z[2 * n:3 * n]
+        _, pvec = traced_parameters(args, z[3 * n], z[3 * n + 1])
+        g = lambda y: f(y, pvec)
+        Av = jax.jvp(g, (xx,), (vv,))[1]
+        Aw = jax.jvp(g, (xx,), (ww,))[1]
+        return jnp.concatenate([g(xx), Av, Aw - vv, jnp.stack([c @ vv - 1.0, c @ ww])])
+
+    return {"G": jax.jit(G), "J": jax.jit(jax.jacfwd(G))}
+
+
 def _refine_bt(curve: HopfCurve, pt: Point):
     """Newton's method on the Bogdanov–Takens system ``f = 0, A v = 0, A w = v, c·v = 1,
     c·w = 0`` (unknowns ``x, v, w, p1, s2``) from a Hopf point near it (``v = q_r``,
@@ -228,23 +243,13 @@ def _refine_bt(curve: HopfCurve, pt: Point):
     v = qr / (c @ qr)
     w = qi / omega
     w = w - (c @ w) * v
-    args = curve.args
-
-    def G(z):
-        xx, vv, ww = z[:n], z[n:2 * n], z[2 * n:3 * n]
-        _, pvec = traced_parameters(args, z[3 * n], z[3 * n + 1])
-        g = lambda y: f(y, pvec)
-        Av = jax.jvp(g, (xx,), (vv,))[1]
-        Aw = jax.jvp(g, (xx,), (ww,))[1]
-        return jnp.concatenate([g(xx), Av, Aw - vv, jnp.stack([jnp.asarray(c) @ vv - 1.0,
-                                                              jnp.asarray(c) @ ww])])
-
-    fns = curve.problem.cached("bt_refine", lambda: {"G": jax.jit(G), "J": jax.jit(jax.jacfwd(G))})
+    args, c = curve.args, jnp.asarray(c)
+    fns = curve.problem.cached("bt_refine", lambda: _bt_system(f, n))
     z = np.concatenate([x, v, w, u[-2:]])
     for _ in range(30):
-        g = np.asarray(fns["G"](jnp.asarray(z)))
+        g = np.asarray(fns["G"](jnp.asarray(z), args, c))
         try:
-            dz = np.linalg.solve(np.asarray(fns["J"](jnp.asarray(z))), g)
+            dz = np.linalg.solve(np.asarray(fns["J"](jnp.asarray(z), args, c)), g)
         except np.linalg.LinAlgError:
             return None
         z = z - dz
