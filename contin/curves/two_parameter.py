@@ -13,6 +13,7 @@ import math
 from dataclasses import dataclass
 from typing import ClassVar
 
+import jax.numpy as jnp
 import numpy as np
 
 from .. import continuation as cont
@@ -29,8 +30,6 @@ from .base import Curve, checked_request
 def traced_parameters(args: dict, s1, s2):
     """``(p1, pvec)`` inside a compiled residual: the coordinates ``s1, s2`` (log10 where
     ``args["log1"]``, ``args["log"]``) as parameter values, set into the parameter vector."""
-    import jax.numpy as jnp
-
     p1 = jnp.where(args["log1"], 10.0 ** s1, s1)
     p2 = jnp.where(args["log"], 10.0 ** s2, s2)
     return p1, args["p"].at[args["k1"]].set(p1).at[args["k2"]].set(p2)
@@ -155,8 +154,6 @@ class TwoParameterCurve(Curve):
 
     def parameter_args(self) -> dict:
         """The traced arguments every two-parameter residual reads."""
-        import jax.numpy as jnp
-
         return {"p": jnp.asarray(self.pvec), "k1": jnp.asarray(self.k1, dtype=jnp.int32),
                 "k2": jnp.asarray(self.k2, dtype=jnp.int32), "log": jnp.asarray(self.log),
                 "log1": jnp.asarray(self.log1)}
