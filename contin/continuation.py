@@ -175,15 +175,24 @@ def make_corrector(residual: Callable, label: str, linear: str = "dense", *,
     residual_norm, linear_residual]`` (one transfer per step; unpacked by :class:`Corrector`).
     ``tol`` and ``max_iter`` are traced: changing them never recompiles.
     """
-    from . import linalg
-
     if linear not in ("dense", "gmres"):
         raise InputError(f"linear solver must be 'dense' or 'gmres', not {linear!r}")
-    jac = jax.jacfwd(residual)
+    if linear == "gmres":
+        from . import linalg  # lineax (and equinox): 0.4 s of import, only for matrix-free work
+    # F and F_u from one trace of the residual (jacfwd's aux output is the primal value): the
+    # dense corrector traces the residual twice (loop body, final point), not five times
+    value_and_jac = jax.jacfwd(lambda u, args: (residual(u, args),) * 2, has_aux=True)
 
-    def solve(u, args, t, g):
+    def linearised(u, args):
+        """``(F(u), F_u(u))``; ``F_u`` is None on the matrix-free path."""
         if linear == "dense":
-            return jnp.linalg.solve(jnp.vstack([jac(u, args), t[None, :]]), g), jnp.asarray(0.0)
+            J, F = value_and_jac(u, args)
+            return F, J
+        return residual(u, args), None
+
+    def solve(u, args, t, g, J):
+        if linear == "dense":
+            return jnp.linalg.solve(jnp.vstack([J, t[None, :]]), g), jnp.asarray(0.0)
         op = linalg.bordered_operator(residual, u, args, t)
         x, res, _ = linalg.gmres_solve(op, g, krylov_rtol, krylov_max_steps, krylov_restart)
         return x, res
@@ -197,9 +206,9 @@ def make_corrector(residual: Callable, label: str, linear: str = "dense", *,
 
         def body(state):
             u, it, done, ok, lres = state
-            F = residual(u, args)
+            F, J = linearised(u, args)
             g = jnp.concatenate([F, (t @ (u - u_pred))[None]])
-            du, res = solve(u, args, t, g)
+            du, res = solve(u, args, t, g, J)
             u_new = u - du
             finite = jnp.all(jnp.isfinite(u_new))
             small = jnp.max(jnp.abs(du)) <= tol * (1.0 + jnp.max(jnp.abs(u_new)))
@@ -208,9 +217,9 @@ def make_corrector(residual: Callable, label: str, linear: str = "dense", *,
         u, it, done, ok, lres = jax.lax.while_loop(
             cond, body, (u_pred, jnp.asarray(0), jnp.asarray(False), jnp.asarray(True),
                          jnp.asarray(0.0)))
-        F = residual(u, args)
+        F, J = linearised(u, args)
         e = jnp.zeros_like(u).at[-1].set(1.0)
-        tau, res = solve(u, args, t, e)
+        tau, res = solve(u, args, t, e, J)
         tau = tau / jnp.linalg.norm(tau)
         tau = jnp.where(tau @ t < 0, -tau, tau)
         fnorm = jnp.max(jnp.abs(F))
@@ -219,7 +228,7 @@ def make_corrector(residual: Callable, label: str, linear: str = "dense", *,
                      & (lres < 1e-6))
         parts = [u, tau]
         if linear == "dense":
-            parts.append(jac(u, args).ravel())
+            parts.append(J.ravel())
         parts.append(jnp.stack([it.astype(u.dtype), converged.astype(u.dtype), fnorm, lres]))
         return jnp.concatenate(parts)
 
