@@ -197,8 +197,8 @@ def make_corrector(residual: Callable, label: str, linear: str = "dense", *,
         x, res, _ = linalg.gmres_solve(op, g, krylov_rtol, krylov_max_steps, krylov_restart)
         return x, res
 
-    def correct(u_pred, t, args, tol, max_iter):
-        trace_counts[label] += 1
+    def newton(u_pred, t, args, tol, max_iter):
+        """Matrix-free: Newton's loop, then ``F`` and the tangent at the converged point."""
 
         def cond(state):
             u, it, done, ok, lres = state
@@ -222,10 +222,45 @@ def make_corrector(residual: Callable, label: str, linear: str = "dense", *,
         tau, res = solve(u, args, t, e, J)
         tau = tau / jnp.linalg.norm(tau)
         tau = jnp.where(tau @ t < 0, -tau, tau)
-        fnorm = jnp.max(jnp.abs(F))
-        lres = jnp.maximum(lres, res)
-        converged = (done & ok & jnp.all(jnp.isfinite(F)) & jnp.all(jnp.isfinite(tau))
-                     & (lres < 1e-6))
+        fnorm = jnp.where(jnp.all(jnp.isfinite(F)), jnp.max(jnp.abs(F)), jnp.inf)
+        return u, it, done, ok, jnp.maximum(lres, res), fnorm, J, tau
+
+    def newton_dense(u_pred, t, args, tol, max_iter):
+        """Dense: the tangent and ``F_u`` at the converged point come from one more pass of the
+        same loop (one LU, two right-hand sides), not from code after it: XLA on the CPU runs
+        the Jacobian after a while loop 3-5 times slower than inside it (benchmarks)."""
+        e = jnp.zeros_like(u_pred).at[-1].set(1.0)
+
+        def body(state):
+            u, it, done, ok, _, _, _, _ = state
+            F, J = linearised(u, args)
+            g = jnp.concatenate([F, (t @ (u - u_pred))[None]])
+            X = jnp.linalg.solve(jnp.vstack([J, t[None, :]]), jnp.stack([g, e], axis=1))
+            last = done | ~ok | (it >= max_iter)  # this pass only evaluates F, F_u, the tangent
+            du = X[:, 0]
+            u_new = jnp.where(last, u, u - du)
+            finite = jnp.all(jnp.isfinite(u_new))
+            small = jnp.max(jnp.abs(du)) <= tol * (1.0 + jnp.max(jnp.abs(u_new)))
+            # F's size and finiteness are taken here too: any use of the loop's outputs after it
+            # but the plain copy out is slow on the CPU
+            fnorm = jnp.where(jnp.all(jnp.isfinite(F)), jnp.max(jnp.abs(F)), jnp.inf)
+            tau = X[:, 1] / jnp.linalg.norm(X[:, 1])
+            tau = jnp.where(tau @ t < 0, -tau, tau)
+            return (u_new, jnp.where(last, it, it + 1), jnp.where(last, done, small & finite),
+                    jnp.where(last, ok, finite), last, fnorm, J, tau)
+
+        m = u_pred.size
+        u, it, done, ok, _, fnorm, J, tau = jax.lax.while_loop(
+            lambda state: ~state[4], body,
+            (u_pred, jnp.asarray(0), jnp.asarray(False), jnp.asarray(True), jnp.asarray(False),
+             jnp.asarray(0.0, u_pred.dtype), jnp.zeros((m - 1, m), u_pred.dtype), e))
+        return u, it, done, ok, jnp.asarray(0.0), fnorm, J, tau
+
+    def correct(u_pred, t, args, tol, max_iter):
+        trace_counts[label] += 1
+        u, it, done, ok, lres, fnorm, J, tau = (newton_dense if linear == "dense" else newton)(
+            u_pred, t, args, tol, max_iter)
+        converged = done & ok & jnp.isfinite(fnorm) & jnp.all(jnp.isfinite(tau)) & (lres < 1e-6)
         parts = [u, tau]
         if linear == "dense":
             parts.append(J.ravel())

@@ -70,8 +70,50 @@ def complex_form(real_form, y, args, *vectors):
     combos = list(itertools.product(*[_parts(v) for v in vectors]))
     stacks = [np.stack([c[i][0] for c in combos]) for i in range(len(vectors))]
     factors = np.array([np.prod([c[i][1] for i in range(len(vectors))]) for c in combos])
-    out = np.asarray(real_form(jnp.asarray(y), args, *[jnp.asarray(s) for s in stacks]))
+    out = np.asarray(real_form(np.asarray(y, float), args, *stacks))
     return factors @ out
+
+
+def _traced_complex_form(real_form, y, args, *vectors):
+    """:func:`complex_form` inside a traced function (the same expansion with ``jnp``)."""
+    combos = list(itertools.product(*[[(v.real, 1.0 + 0j), (v.imag, 1j)] for v in vectors]))
+    stacks = [jnp.stack([c[i][0] for c in combos]) for i in range(len(vectors))]
+    factors = jnp.asarray([np.prod([c[i][1] for i in range(len(vectors))]) for c in combos])
+    return factors @ real_form(y, args, *stacks).astype(factors.dtype)
+
+
+def hopf_terms(B, C, label: str):
+    """Compiled: every vector ``c1`` is made of at a Hopf point, in one call (a Hopf curve needs
+    ``c1`` at every point; term by term on the host it cost 3 ms a point, most of it calls).
+
+    ``terms(A, x, args, omega_guess)`` returns ``(eigenvalues of A, λ, q, p, Bqq, Bqq̄, Cqqq̄,
+    B(q, h11), B(q̄, h20))`` with the normalisation of :func:`hopf_coefficients`; the eigenvectors
+    by LAPACK's ``geev`` as with numpy.
+    """
+
+    def pick(A, target):
+        w, V = jnp.linalg.eig(A)
+        i = jnp.argmin(jnp.abs(w - target))
+        return w, w[i], V[:, i]
+
+    def terms(A, x, args, omega_guess):
+        trace_counts[label] += 1
+        n = A.shape[0]
+        w, lam, q = pick(A, 1j * omega_guess)
+        q = q / jnp.linalg.norm(q)
+        _, _, p = pick(A.T, -1j * lam.imag)
+        p = p / jnp.conj(jnp.vdot(p, q))
+        qb = jnp.conj(q)
+        Bqq = _traced_complex_form(B, x, args, q, q)
+        Bqqb = _traced_complex_form(B, x, args, q, qb)
+        Cqqqb = _traced_complex_form(C, x, args, q, q, qb)
+        Ac = A.astype(q.dtype)
+        h11 = jnp.linalg.solve(Ac, Bqqb)
+        h20 = jnp.linalg.solve(2j * lam.imag * jnp.eye(n, dtype=q.dtype) - Ac, Bqq)
+        return (w, lam, q, p, Bqq, Bqqb, Cqqqb, _traced_complex_form(B, x, args, q, h11),
+                _traced_complex_form(B, x, args, qb, h20))
+
+    return jax.jit(terms)
 
 
 def _eigvec(A, target):
@@ -91,7 +133,7 @@ def third_derivative_diverges(f, x, args, directions, rel: float = 0.2) -> bool:
     (relative to their size and to the field's scale) flag the point.
     """
     x = np.asarray(x, float)
-    f0 = np.asarray(f(jnp.asarray(x), args))
+    f0 = np.asarray(f(x, args))
     for u in directions:
         u = np.asarray(u, float)
         nu = float(np.linalg.norm(u))
@@ -100,7 +142,7 @@ def third_derivative_diverges(f, x, args, directions, rel: float = 0.2) -> bool:
         u = u / nu
         d3 = []
         for h in (1e-3, 5e-4):
-            vals = [np.asarray(f(jnp.asarray(x + c * h * u), args)) for c in (2, 1, -1, -2)]
+            vals = [np.asarray(f(x + c * h * u, args)) for c in (2, 1, -1, -2)]
             d3.append((vals[0] - 2 * vals[1] + 2 * vals[2] - vals[3]) / (2 * h**3))
         # rounding noise of the differences: eps |f| / h^3
         noise = 1e-14 * (np.abs(f0) + 1.0) / 5e-4**3
@@ -116,13 +158,13 @@ NOT_C3 = ("the vector field is not three times differentiable at this Hopf point
           "branch (contin po)")
 
 
-def hopf_coefficients(A, x, args, B, C, omega_guess: float, state_names=None, f=None) -> dict:
+def hopf_coefficients(A, x, args, terms, omega_guess: float, state_names=None, f=None) -> dict:
     """``omega``, ``c1``, ``l1`` (and ``q``, ``p``) at a Hopf point with Jacobian ``A``.
 
-    ``B``, ``C`` are the batched real forms of :func:`bilinear` / :func:`trilinear` for the vector
-    field. Returns ``l1 = None`` with a ``reason`` when the forms are not finite, or (given the
-    field ``f``) when finite differences show that ``f`` is not three times differentiable at the
-    point (:func:`third_derivative_diverges`).
+    ``terms`` is the compiled :func:`hopf_terms` of the vector field's batched real forms
+    (:func:`bilinear` / :func:`trilinear`). Returns ``l1 = None`` with a ``reason`` when the
+    forms are not finite, or (given the field ``f``) when finite differences show that ``f`` is
+    not three times differentiable at the point (:func:`third_derivative_diverges`).
 
     ``degenerate``: l1 = 0 within its error, ``|Re c1| <= 1e-10 M + 1e4 ε max(ω, ‖A‖_F)``. ``M`` is
     the size of the terms of c1, whose rounding (amplified by the solves with ``A``, ``2iω − A``)
@@ -133,28 +175,19 @@ def hopf_coefficients(A, x, args, B, C, omega_guess: float, state_names=None, f=
     """
     A = np.asarray(A, dtype=float)
     n = A.shape[0]
-    lam, q = _eigvec(A, 1j * omega_guess)
+    lam_all, lam, q, p, Bqq, Bqqb, Cqqqb, Bqh11, Bqbh20 = (
+        np.asarray(v) for v in terms(A, np.asarray(x, float), args, float(omega_guess)))
     omega = float(lam.imag)
-    q = q / np.linalg.norm(q)
-    _, p = _eigvec(A.T, -1j * omega)
-    p = p / np.conj(np.vdot(p, q))
     out = {"omega": omega, "q": q, "p": p}
     if omega <= 0:
         out.update(c1=None, l1=None, reason="ω = 0: a Bogdanov–Takens point, l1 is undefined")
         return out
-    lam_all = np.linalg.eigvals(A)
     if np.min(np.abs(lam_all)) <= 1e-8 * max(1.0, float(np.max(np.abs(lam_all)))):
         out.update(c1=None, l1=None, reason=(
             "a zero eigenvalue accompanies the imaginary pair (a zero-Hopf / fold-Hopf point): "
             "A is singular and l1 is undefined"))
         return out
-    Bqq = complex_form(B, x, args, q, q)
-    Bqqb = complex_form(B, x, args, q, np.conj(q))
-    Cqqqb = complex_form(C, x, args, q, q, np.conj(q))
-    h11 = np.linalg.solve(A, Bqqb)
-    h20 = np.linalg.solve(2j * omega * np.eye(n) - A, Bqq)
-    parts = [Cqqqb, -2 * complex_form(B, x, args, q, h11),
-             complex_form(B, x, args, np.conj(q), h20)]
+    parts = [Cqqqb, -2 * Bqh11, Bqbh20]
     c1 = 0.5 * np.vdot(p, sum(parts))
     # size of the terms that cancel in c1, and the error of Re c1 (see the docstring)
     magnitude = 0.5 * sum(abs(np.vdot(p, t)) for t in parts)

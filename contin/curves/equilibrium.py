@@ -31,7 +31,7 @@ from ..resume import joined, recorder, resumable, resumed_settings
 from ..continuation import Point
 from ..errors import InputError, NumericalError
 from ..io import RunOutput
-from ..normal_forms import bilinear, fold_coefficient, hopf_coefficients, trilinear
+from ..normal_forms import bilinear, fold_coefficient, hopf_coefficients, hopf_terms, trilinear
 from ..problem import Problem, load_problem
 from .base import Curve, checked_request
 from .detect import (BorderedDeterminant, Singularity, check_events, complex_mask, eig_scale,
@@ -48,11 +48,13 @@ def _compiled(problem: Problem):
             pvec = args["p"].at[args["k"]].set(u[-1])
             return f(u[:-1], pvec)
 
+        B = bilinear(f, f"equilibria-B:{problem.name}")
         return {
             "residual": residual,
             "correct": cont.make_corrector(residual, f"equilibria-correct:{problem.name}"),
-            "B": bilinear(f, f"equilibria-B:{problem.name}"),
-            "C": trilinear(f, f"equilibria-C:{problem.name}"),
+            "B": B,
+            "hopf_terms": hopf_terms(B, trilinear(f, f"equilibria-C:{problem.name}"),
+                                     f"equilibria-c1:{problem.name}"),
             "Bu": bilinear(residual, f"equilibria-Bu:{problem.name}"),
             "f": jax.jit(f),
         }
@@ -167,7 +169,7 @@ class EquilibriumCurve(Curve):
         lam = pt.info["eigenvalues"]
         if np.min(np.abs(lam)) > 1e-6 * eig_scale(lam):
             return None
-        nf = fold_coefficient(A, pt.u[:n], jnp.asarray(self.pvec_at(pt.u)), self.fns["B"])
+        nf = fold_coefficient(A, pt.u[:n], self.pvec_at(pt.u), self.fns["B"])
         return {"a": nf["a"]}, abs(pt.t[-1]) < 1e-8
 
     # -- BP ---------------------------------------------------------------------------------
@@ -214,8 +216,8 @@ class EquilibriumCurve(Curve):
         if abs(z.real) > 1e-6 * abs(z):
             return None  # a neutral saddle elsewhere in the spectrum
         n = self.n_state
-        nf = hopf_coefficients(pt.J[:, :n], pt.u[:n], jnp.asarray(self.pvec_at(pt.u)),
-                               self.fns["B"], self.fns["C"], float(z.imag),
+        nf = hopf_coefficients(pt.J[:, :n], pt.u[:n], self.pvec_at(pt.u), self.fns["hopf_terms"],
+                               float(z.imag),
                                state_names=self.problem.state_names, f=self.fns["f"])
         data = {"omega": nf["omega"], "frequency_hz": nf["omega"] / (2 * math.pi)}
         if nf["l1"] is None:

@@ -27,7 +27,8 @@ import numpy as np
 
 from .. import continuation as cont
 from ..continuation import Point
-from ..normal_forms import hopf_coefficients, multilinear, second_lyapunov_coefficient
+from ..normal_forms import (hopf_coefficients, hopf_terms, multilinear,
+                             second_lyapunov_coefficient)
 from ..problem import Problem
 from .detect import Singularity
 from .two_parameter import (DOC_FILES, CurveRequest, TwoParameterCurve, continue_curve,
@@ -51,7 +52,8 @@ def _compiled(problem: Problem):
         forms = {k: multilinear(f, k, f"hopf-curve-D{k}:{problem.name}") for k in range(2, 6)}
         return {"residual": residual,
                 "correct": cont.make_corrector(residual, f"hopf-curve-correct:{problem.name}"),
-                "jac": jax.jit(jax.jacfwd(f)), "forms": forms}
+                "jac": jax.jit(jax.jacfwd(f)), "forms": forms,
+                "hopf_terms": hopf_terms(forms[2], forms[3], f"hopf-curve-c1:{problem.name}")}
 
     return problem.cached("hopf_curve", build)
 
@@ -97,12 +99,11 @@ class HopfCurve(TwoParameterCurve):
         n = self.n
         x, omega = pt.u[:n], self.omega(pt.u)
         pvec = self.pvec_at(pt.u)
-        A = np.asarray(self.fns["jac"](jnp.asarray(x), jnp.asarray(pvec)))
+        A = np.asarray(self.fns["jac"](x, pvec))
         lam = np.linalg.eigvals(A)
         info = {"eigenvalues": lam, "omega": omega, "A": A, "stable": False, "n_unstable": 0}
         if abs(omega) > 1e-10:
-            nf = hopf_coefficients(A, x, jnp.asarray(pvec), self.fns["forms"][2],
-                                   self.fns["forms"][3], abs(omega))
+            nf = hopf_coefficients(A, x, pvec, self.fns["hopf_terms"], abs(omega))
             info["c1"] = nf["c1"]
             info["l1"] = nf["l1"]
         else:
