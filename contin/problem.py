@@ -291,13 +291,25 @@ class Problem:
                                  f"not shape {shp}")
 
     def cached(self, key, build: Callable):
-        """A compiled function shared by this problem and its `with_params` copies."""
+        """A compiled function shared by this problem and its `with_params` copies. Those of
+        the curves whose keys name every option they are built from are also kept across
+        processes (:mod:`contin.export_cache`, when enabled)."""
         if key not in self._cache:
-            self._cache[key] = build()
+            from .export_cache import persistent
+
+            built = build()
+            name = key[0] if isinstance(key, tuple) else key
+            self._cache[key] = persistent(built, self, key) if name in PERSISTENT_KEYS else built
         return self._cache[key]
 
     def __repr__(self):
         return f"Problem({self.name!r}, n={self.n}, params={self.params})"
+
+
+#: ``Problem.cached`` keys whose compiled functions depend on nothing but the problem and the key
+#: (checked by reading each build): these may be exported across processes
+PERSISTENT_KEYS = frozenset({"equilibria", "hopf_curve", "fold_curve", "lpc_curve", "bt_refine",
+                             "cycle_section", "shooting"})
 
 
 def _problems_package():

@@ -81,6 +81,9 @@ def _enable_cache() -> None:
         os.makedirs(d, exist_ok=True)
         jax.config.update("jax_compilation_cache_dir", d)
         jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
+        from ..export_cache import enable
+
+        enable(d)
     except Exception as e:  # the cache is an optimisation, never a reason to fail
         _err(f"warning: persistent compilation cache disabled ({e})")
 
