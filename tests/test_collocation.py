@@ -13,9 +13,9 @@ import contin
 from contin.cli import app
 from contin.orbits import METHODS, method_from_settings
 
-# ds_max: the arclength counts all N·n node values, so the default step moves the parameter
-# ~sqrt(N) times less than shooting's would
-FAST = contin.Settings(ds_max=0.2)
+# the unknowns are weighted node values (their norm is the orbit's integral norm), so the engine's
+# default step sizes serve collocation as they serve shooting
+FAST = contin.Settings()
 
 
 def _hopf_checks(po, tol=1e-8):
@@ -63,7 +63,20 @@ def test_wheelset_fold_of_cycles_matches_fine_shooting(wheelset_branch):
     i = lpc.index
     assert np.all(po.n_unstable[:i] == 1) and np.all(po.stable[i + 1:])
     np.testing.assert_allclose(lpc.data["period"], lpc_ref.data["period"], rtol=1e-6)
-    assert np.max(po.trivial_error) < 1e-5
+    # the trivial multiplier: 1 to 1e-8 except at the fold itself (a double multiplier 1 there)
+    assert np.max(np.delete(po.trivial_error, i)) < 1e-8
+    assert po.trivial_error[i] < 1e-5
+    # the multipliers of one orbit against fine shooting's: correct shooting's orbit by collocation
+    k = 20
+    v = float(ref.values[k])
+    method = contin.Collocation(ntst=20)
+    prob = contin.load_problem("aki_wheelset")
+    y = method.corrected(prob, ref.x[k], ref.period[k], {"v": v})
+    assert method.period(y, 4) == pytest.approx(ref.period[k], rel=1e-8)
+    mu = method.multipliers(method.compiled(prob, "gmres"), None, y,
+                            prob.param_vector({**prob.params, "v": v}), 4)
+    mu_ref = ref.multipliers[k]
+    np.testing.assert_allclose(np.sort_complex(mu), np.sort_complex(mu_ref), rtol=1e-7, atol=1e-9)
 
 
 def test_collocation_round_trips_through_a_branch_file(hopf_eq, tmp_path):
@@ -115,5 +128,5 @@ def test_collocation_refuses_switching_surfaces_and_bad_options():
     with pytest.raises(contin.InputError, match="ntst"):
         contin.Collocation(ntst=1)
     with pytest.raises(contin.InputError, match="ncol"):
-        contin.Collocation(ncol=0)
+        contin.Collocation(ncol=1)
     assert contin.Collocation(ntst=10).doubled() == contin.Collocation(ntst=20)

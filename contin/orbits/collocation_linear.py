@@ -1,0 +1,264 @@
+"""The collocation system of :class:`~contin.orbits.collocation.Collocation` and its structured
+solution: the residual, its Jacobian in blocks, Newton's method by condensation of parameters
+(AUTO-07p's method), and the Floquet multipliers by a periodic QR reduction of the condensed
+blocks.
+
+Unknowns ``u = (z_0, ..., z_{N−1}, T, p)`` with ``z_k = √w_k x_k`` (node weights of
+:mod:`.collocation_mesh`). Rows: ``ncol·n`` collocation equations per interval,
+``x'(s_jc)/h_j − T f(x(s_jc), p) = 0``, the integral phase condition, and (in Newton's method)
+the engine's bordering row ``t·(u − u_pred)``.
+
+**Why a solver of our own.** The collocation rows of interval ``j`` involve only its ``ncol + 1``
+node values and ``(T, p)``: the Jacobian is block bidiagonal (cyclic) with two dense columns and
+two dense rows. A dense LU on all ``N n + 2`` unknowns costs ``O((N n)³)`` and forming the
+Jacobian by ``jacfwd`` ``N n + 2`` evaluations of the residual; neither jax nor lineax has a
+banded/bordered LU, and scipy's sparse LU would leave the compiled step. Condensation of
+parameters (AUTO's ``CONPAR``) does it in batched small dense pieces: the blocks come from
+``f_x`` at the ``ntst·ncol`` collocation points (one vmapped ``jacfwd`` of ``f``); per interval a
+QR of the interior columns (``vmap`` over the intervals) eliminates the ``(ncol−1) n`` interior
+values, leaving ``n`` equations that link the mesh values ``V_j`` and ``V_{j+1}``; the two dense
+rows are condensed alike; the reduced system in ``(V_0..V_{ntst−1}, T, p)``, of size
+``ntst·n + 2``, is solved densely, and the interior values follow by back substitution. For the
+wheelset at ``ntst = 20`` this is a ``82 × 82`` solve instead of ``322 × 322``.
+
+**Multipliers.** The condensed homogeneous equations ``Ã_j V_j + B̃_j V_{j+1} = 0`` with
+``V_ntst = μ V_0`` are the discrete Floquet problem. Forming ``M = Π (−B̃_j⁻¹ Ã_j)`` loses the
+small multipliers when they span decades (stiff, strongly damped orbits), so the blocks are
+reduced by orthogonal eliminations (Fairgrieve & Jepson, "O.K. Floquet multipliers", SIAM J.
+Numer. Anal. 28 (1991), as in AUTO's FLOWKM): eliminating ``V_j`` between the running pair
+``P V_0 + S V_j = 0`` and the next block by a QR of ``[S; Ã_j]`` leaves a new pair, and at the end
+the multipliers are the eigenvalues of the pencil ``P v = μ (−S) v`` (QZ, scipy), no inverse
+formed.
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import scipy.linalg
+
+from .collocation_mesh import collocation_matrices
+
+
+class System:
+    """The collocation system for ``n`` states on ``ntst × ncol``; ``args`` of the residual:
+    ``p`` (all parameters), ``k`` (the continued one), ``mesh`` (``ntst + 1``), ``cx``, ``cdx``
+    (the phase reference at the collocation points)."""
+
+    def __init__(self, f, n: int, ntst: int, ncol: int):
+        self.f, self.n, self.ntst, self.ncol = f, n, ntst, ncol
+        self.N = ntst * ncol
+        _, w, L, D = collocation_matrices(ncol)
+        self.w, self.L, self.D = jnp.asarray(w), jnp.asarray(L), jnp.asarray(D)
+
+    # -- the mesh as traced arrays ----------------------------------------------------------------
+    def geometry(self, mesh):
+        """Interval widths ``h`` and the scales ``√w`` of the nodes, from the traced mesh."""
+        ncol = self.ncol
+        h = jnp.diff(mesh)
+        s = (mesh[:-1, None] + h[:, None] * jnp.arange(ncol)[None, :] / ncol).ravel()
+        nxt = jnp.append(s[1:], 1.0)
+        prv = jnp.concatenate([s[-1:] - 1.0, s[:-1]])
+        return h, jnp.sqrt(0.5 * (nxt - prv))
+
+    def nodes(self, u, sq):
+        """``X`` per interval, ``(ntst, ncol + 1, n)`` (each interval with its end node)."""
+        X = (u[: self.N * self.n].reshape(self.N, self.n) / sq[:, None]).reshape(
+            self.ntst, self.ncol, self.n)
+        return jnp.concatenate([X, jnp.roll(X[:, :1], -1, axis=0)], axis=1)
+
+    def at_points(self, Xi, h):
+        """The orbit and its ``s``-derivative at the collocation points, ``(ntst, ncol, n)``."""
+        xc = jnp.einsum("ci,jin->jcn", self.L, Xi)
+        dxc = jnp.einsum("ci,jin->jcn", self.D, Xi) / h[:, None, None]
+        return xc, dxc
+
+    # -- residual ---------------------------------------------------------------------------------
+    def parameters(self, u, args):
+        return args["p"].at[args["k"]].set(u[-1])
+
+    def phase(self, u, args):
+        h, sq = self.geometry(args["mesh"])
+        xc, _ = self.at_points(self.nodes(u, sq), h)
+        return jnp.einsum("j,c,jcn->", h, self.w, (xc - args["cx"]) * args["cdx"])
+
+    def residual(self, u, args):
+        pvec = self.parameters(u, args)
+        T = u[self.N * self.n]
+        h, sq = self.geometry(args["mesh"])
+        xc, dxc = self.at_points(self.nodes(u, sq), h)
+        fc = jax.vmap(lambda x: self.f(x, pvec))(xc.reshape(-1, self.n)).reshape(xc.shape)
+        phase = jnp.einsum("j,c,jcn->", h, self.w, (xc - args["cx"]) * args["cdx"])
+        return jnp.concatenate([(dxc - T * fc).ravel(), phase[None]])
+
+    # -- the Jacobian in blocks ----------------------------------------------------------------------
+    def blocks(self, u, args, with_params: bool = True):
+        """``F`` (collocation rows, ``(ntst, ncol n)``), ``K`` (their derivatives by the interval's
+        node values, ``(ntst, ncol n, (ncol+1) n)``), ``G`` (by ``T`` and ``p``, ``(ntst, ncol n,
+        2)``), the phase value and its gradient in ``u``."""
+        n, ntst, ncol = self.n, self.ntst, self.ncol
+        pvec = self.parameters(u, args)
+        T = u[self.N * n]
+        h, sq = self.geometry(args["mesh"])
+        Xi = self.nodes(u, sq)
+        xc, dxc = self.at_points(Xi, h)
+        pts = xc.reshape(-1, n)
+        fc = jax.vmap(lambda x: self.f(x, pvec))(pts).reshape(xc.shape)
+        Fx = jax.vmap(lambda x: jax.jacfwd(self.f)(x, pvec))(pts).reshape(ntst, ncol, n, n)
+        sqi = jnp.concatenate([sq.reshape(ntst, ncol), jnp.roll(sq.reshape(ntst, ncol)[:, :1],
+                                                                -1, axis=0)], axis=1)
+        eye = jnp.eye(n)
+        K = (jnp.einsum("ci,j,ab->jcaib", self.D, 1.0 / h, eye)
+             - T * jnp.einsum("ci,jcab->jcaib", self.L, Fx)) / sqi[:, None, None, :, None]
+        K = K.reshape(ntst, ncol * n, (ncol + 1) * n)
+        F = (dxc - T * fc).reshape(ntst, ncol * n)
+        if with_params:
+            e = jnp.zeros_like(pvec).at[args["k"]].set(1.0)
+            fp = jax.vmap(lambda x: jax.jvp(lambda q: self.f(x, q), (pvec,), (e,))[1])(pts)
+            G = jnp.stack([-fc.reshape(ntst, ncol * n), -T * fp.reshape(ntst, ncol * n)], axis=-1)
+        else:
+            G = None
+        phase = jnp.einsum("j,c,jcn->", h, self.w, (xc - args["cx"]) * args["cdx"])
+        grad = jax.grad(self.phase)(u, args)
+        return F, K, G, phase, grad
+
+    def dense_jacobian(self, K, G, grad):
+        """``F_u`` (``N n + 1`` rows, ``N n + 2`` columns) assembled from the blocks."""
+        n, ntst, ncol, N = self.n, self.ntst, self.ncol, self.N
+        rows = np.arange(ntst * ncol * n).reshape(ntst, ncol * n)
+        nodes = (np.arange(ntst)[:, None] * ncol + np.arange(ncol + 1)[None, :]) % N
+        cols = (nodes[:, :, None] * n + np.arange(n)[None, None, :]).reshape(ntst, -1)
+        J = jnp.zeros((N * n, N * n + 2), dtype=K.dtype)
+        J = J.at[rows[:, :, None], cols[:, None, :]].set(K)
+        J = J.at[:, N * n:].set(G.reshape(N * n, 2))
+        return jnp.vstack([J, grad[None, :]])
+
+    # -- condensation of parameters -----------------------------------------------------------------
+    def condense(self, K):
+        """Per interval, the QR of the interior columns: ``Q``, ``R1`` and the transformed mesh
+        columns ``Qᵀ[A B]``."""
+        n, ncol = self.n, self.ncol
+        C = K[:, :, n:ncol * n]
+        Q, R = jnp.linalg.qr(C, mode="complete")
+        AB = jnp.concatenate([K[:, :, :n], K[:, :, ncol * n:]], axis=2)
+        return Q, R[:, : (ncol - 1) * n, :], jnp.einsum("jrq,jrc->jqc", Q, AB)
+
+    def solve(self, K, G, dense, rhs, rhs_dense):
+        """Solve ``[K-blocks, G; dense] du = [rhs; rhs_dense]`` (``dense``: two full rows of
+        length ``N n + 2``, the phase gradient and the border) by condensation."""
+        n, ntst, ncol, N = self.n, self.ntst, self.ncol, self.N
+        m1 = (ncol - 1) * n
+        Q, R1, QAB = self.condense(K)
+        QG = jnp.einsum("jrq,jrc->jqc", Q, G)
+        Qr = jnp.einsum("jrq,jr->jq", Q, rhs)
+        At, Bt, Gt, rt = QAB[:, :m1, :n], QAB[:, :m1, n:], QG[:, :m1], Qr[:, :m1]
+        Ab, Bb, Gb, rb = QAB[:, m1:, :n], QAB[:, m1:, n:], QG[:, m1:], Qr[:, m1:]
+        dX = dense[:, : N * n].reshape(2, ntst, ncol, n)
+        dV, dW = dX[:, :, 0, :], dX[:, :, 1:, :].reshape(2, ntst, m1)
+        # Y_j = R1_j^{-T} dW_j: the dense rows' weights on the interior eliminations
+        tri = jax.vmap(lambda R, b: jax.scipy.linalg.solve_triangular(R, b, trans="T"))
+        Y = tri(R1, jnp.transpose(dW, (1, 2, 0)))                      # (ntst, m1, 2)
+        cA = jnp.einsum("jmr,jmc->jrc", Y, At)                          # (ntst, 2, n)
+        cB = jnp.einsum("jmr,jmc->jrc", Y, Bt)
+        coefV = jnp.transpose(dV, (1, 0, 2)) - cA - jnp.roll(cB, 1, axis=0)
+        coefP = dense[:, N * n:] - jnp.einsum("jmr,jmc->rc", Y, Gt)
+        rhsD = rhs_dense - jnp.einsum("jmr,jm->r", Y, rt)
+        # the reduced system in (V_0..V_{ntst-1}, T, p)
+        size = ntst * n + 2
+        rows = np.arange(ntst * n).reshape(ntst, n)
+        colB = np.roll(rows, -1, axis=0)
+        M = jnp.zeros((size, size), dtype=K.dtype)
+        M = M.at[rows[:, :, None], rows[:, None, :]].set(Ab)
+        M = M.at[rows[:, :, None], colB[:, None, :]].set(Bb)
+        M = M.at[: ntst * n, ntst * n:].set(Gb.reshape(ntst * n, 2))
+        M = M.at[ntst * n:, : ntst * n].set(jnp.transpose(coefV, (1, 0, 2)).reshape(2, ntst * n))
+        M = M.at[ntst * n:, ntst * n:].set(coefP)
+        sol = jnp.linalg.solve(M, jnp.concatenate([rb.ravel(), rhsD]))
+        V, P = sol[: ntst * n].reshape(ntst, n), sol[ntst * n:]
+        Vn = jnp.roll(V, -1, axis=0)
+        b = (rt - jnp.einsum("jmc,jc->jm", At, V) - jnp.einsum("jmc,jc->jm", Bt, Vn)
+             - jnp.einsum("jmc,c->jm", Gt, P))
+        W = jax.vmap(jax.scipy.linalg.solve_triangular)(R1, b).reshape(ntst, ncol - 1, n)
+        X = jnp.concatenate([V[:, None, :], W], axis=1).ravel()
+        return jnp.concatenate([X, P])
+
+    # -- Floquet multipliers ------------------------------------------------------------------------
+    def pencil(self, u, args):
+        """``(P, S)`` of the periodic QR reduction: the multipliers solve ``P v = μ (−S) v``."""
+        n = self.n
+        _, K, _, _, _ = self.blocks(u, args, with_params=False)
+        _, _, QAB = self.condense(K)
+        m1 = (self.ncol - 1) * n
+        Ab, Bb = QAB[:, m1:, :n], QAB[:, m1:, n:]
+
+        def step(carry, blk):
+            P, S = carry
+            A, B = blk
+            Q, _ = jnp.linalg.qr(jnp.vstack([S, A]), mode="complete")
+            low = Q[:, n:].T
+            z = jnp.zeros_like(P)
+            return (low @ jnp.vstack([P, z]), low @ jnp.vstack([z, B])), None
+
+        (P, S), _ = jax.lax.scan(step, (Ab[0], Bb[0]), (Ab[1:], Bb[1:]))
+        return P, S
+
+
+def pencil_multipliers(P, S) -> np.ndarray:
+    """The eigenvalues of ``P v = μ (−S) v`` (QZ), largest modulus first."""
+    mu = scipy.linalg.eigvals(np.asarray(P), -np.asarray(S))
+    return mu[np.argsort(-np.abs(mu), kind="stable")]
+
+
+def pencil_monodromy(P, S) -> np.ndarray:
+    """``M = −S⁻¹ P`` (for its eigenvectors near a period doubling; the multipliers themselves
+    come from :func:`pencil_multipliers`)."""
+    return -np.linalg.solve(np.asarray(S), np.asarray(P))
+
+
+def make_corrector(system: System, label: str, dense: bool):
+    """The engine's corrector for the collocation system (the call and the packed output of
+    :func:`contin.continuation.make_corrector`): Newton's method on ``[F; t·(u − u_pred)] = 0``
+    and the new tangent, every linear solve by condensation; ``dense``: the packed output
+    carries ``F_u`` (assembled from the blocks) for the branch-point test and switching."""
+    from ..continuation import trace_counts
+
+    def bordered(u, args, t):
+        F, K, G, phase, grad = system.blocks(u, args)
+        return F, K, G, phase, jnp.vstack([grad, t])
+
+    def correct(u_pred, t, args, tol, max_iter):
+        trace_counts[label] += 1
+
+        def cond(state):
+            u, it, done, ok = state
+            return (~done) & ok & (it < max_iter)
+
+        def body(state):
+            u, it, done, ok = state
+            F, K, G, phase, D = bordered(u, args, t)
+            du = system.solve(K, G, D, F, jnp.stack([phase, t @ (u - u_pred)]))
+            u_new = u - du
+            finite = jnp.all(jnp.isfinite(u_new))
+            small = jnp.max(jnp.abs(du)) <= tol * (1.0 + jnp.max(jnp.abs(u_new)))
+            return u_new, it + 1, small & finite, finite
+
+        u, it, done, ok = jax.lax.while_loop(
+            cond, body, (u_pred, jnp.asarray(0), jnp.asarray(False), jnp.asarray(True)))
+        F, K, G, phase, D = bordered(u, args, t)
+        tau = system.solve(K, G, D, jnp.zeros_like(F), jnp.array([0.0, 1.0]))
+        tau = tau / jnp.linalg.norm(tau)
+        tau = jnp.where(tau @ t < 0, -tau, tau)
+        Fall = jnp.concatenate([F.ravel(), phase[None]])
+        fnorm = jnp.max(jnp.abs(Fall))
+        converged = done & ok & jnp.all(jnp.isfinite(Fall)) & jnp.all(jnp.isfinite(tau))
+        parts = [u, tau]
+        if dense:
+            parts.append(system.dense_jacobian(K, G, D[0]).ravel())
+        parts.append(jnp.stack([it.astype(u.dtype), converged.astype(u.dtype), fnorm,
+                                jnp.zeros((), u.dtype)]))
+        return jnp.concatenate(parts)
+
+    compiled = jax.jit(correct)
+    compiled.dense = dense
+    return compiled
