@@ -201,6 +201,12 @@ def _wrap(value, key: str, entry: str):
         return {k: _wrap(v, key, f"{entry}/{k}") for k, v in value.items()}
     if isinstance(value, tuple):
         return tuple(_wrap(v, key, f"{entry}/{i}") for i, v in enumerate(value))
-    if callable(value) and hasattr(value, "lower") and hasattr(value, "trace"):
+    if _is_jitted(value):
         return Persistent(value, key + "\n" + entry)
+    if _is_jitted(getattr(value, "jitted", None)):  # a host-side wrapper of one compiled call
+        value.jitted = Persistent(value.jitted, key + "\n" + entry)
     return value
+
+
+def _is_jitted(value) -> bool:
+    return callable(value) and hasattr(value, "lower") and hasattr(value, "trace")
