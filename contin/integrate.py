@@ -63,28 +63,34 @@ def _tableau(method: str):
     raise ValueError(f"unknown method {method!r}; choose one of {METHODS}")
 
 
-def rk_step(f: Callable, x, h, args, method: str = "rk4", k1=None):
-    """One explicit Runge–Kutta step of size ``h`` (``k1``: the first stage, if already known)."""
+def rk_step(f: Callable, x, h, args, method: str = "rk4", k1=None, looped: bool = False):
+    """One explicit Runge–Kutta step of size ``h`` (``k1``: the first stage, if already known);
+    ``looped``: the stages as a ``fori_loop`` that writes ``f`` once — a quarter of the code to
+    compile where a large ``f`` (the bogie's) is inlined many times (:func:`event_step`)."""
     A, B = _tableau(method)
-    ks = _stages(f, x, h, args, A, k1=k1)
-    return x + h * sum(b * k for b, k in zip(B, ks) if b != 0.0)
+    if not looped:
+        ks = _stages(f, x, h, args, A, k1=k1)
+        return x + h * sum(b * k for b, k in zip(B, ks) if b != 0.0)
+    s = len(B)
+    Am = jnp.asarray(np.array([list(r) + [0.0] * (s - len(r)) for r in A]), dtype=x.dtype)
+    ks = jnp.zeros((s,) + x.shape, dtype=x.dtype)
+    ks = ks if k1 is None else ks.at[0].set(k1)
+    ks = jax.lax.fori_loop(0 if k1 is None else 1, s,
+                           lambda i, ks: ks.at[i].set(f(x + h * (Am[i] @ ks), args)), ks)
+    return x + h * (jnp.asarray(B, dtype=x.dtype) @ ks)
 
 
 # -- switching surfaces ----------------------------------------------------------------------------
 #
 # A problem's switching surfaces are the zero sets of ``g(x, args) -> (k,)``; ``f`` is smooth on
-# each side.  A fixed step that ends on the other side of a surface is split: the crossing time τ
-# is found by a safeguarded Newton iteration on ``g_j = 0`` along the step's cubic Hermite
-# interpolant, then refined by two Newton steps on the Runge–Kutta step of size τ itself (so it
-# lands on the surface to rounding; an unconverged root would also spoil the implicit derivative
-# below); the step ends exactly on the surface, and the
-# rest of the step starts from there.  The root is differentiated implicitly (one Newton step
-# whose derivative is ``−∂g/∂(x, p) / (dg/dτ)``), so JVPs of the flow include the dependence of
-# the crossing time on the initial state and the parameters: the monodromy matrix of an orbit
-# with flange contact is the exact derivative of the discrete flow.  The first stage after a
-# crossing is evaluated on the surface; its derivative is taken a hair inside the side the flow
-# enters (``f`` is continuous there, its Jacobian is not), so the step's Jacobian is that of the
-# side it integrates.
+# each side.  A fixed step that ends across a surface is split at the crossing time τ: a
+# safeguarded Newton iteration on ``g_j = 0`` along the step's cubic Hermite interpolant, refined
+# by two Newton steps on the Runge–Kutta step of size τ (it lands on the surface to rounding),
+# the last differentiated implicitly (``dτ = −∂g/∂(x, p) / (dg/dτ)``), so JVPs of the flow
+# include the crossing time's dependence on the state and parameters: the monodromy matrix of
+# an orbit with flange contact is the exact derivative of the discrete flow.  The first stage
+# after a crossing is evaluated on the surface, its derivative a hair inside the side the flow
+# enters (``f`` is continuous there, its Jacobian is not).
 
 
 def initial_sides(f: Callable, g: Callable, x, args):
@@ -140,10 +146,9 @@ def event_step(f: Callable, g: Callable, x, sides, h, args, method: str = "rk4",
     """One step of size ``h`` that stops exactly on every switching surface it crosses.
 
     Returns ``(x(t + h), sides, Crossings)``.  Each surface is crossed at most once per step
-    (a surface crossed twice within one step — a near-grazing orbit — is taken as not crossed;
-    ``sides`` is re-synchronised at the next step).
-    """
-    x1 = rk_step(f, x, h, args, method)
+    (one crossed twice within a step, near grazing, is taken as not crossed; ``sides`` is
+    re-synchronised at the next step)."""
+    x1 = rk_step(f, x, h, args, method, looped=True)
     g_end = g(x1, args)
     # a side that disagrees clearly with the state (a missed double crossing) is corrected
     g_now = g(x, args)
@@ -162,11 +167,13 @@ def event_step(f: Callable, g: Callable, x, sides, h, args, method: str = "rk4",
             x, g0, sides, rem, entering, used, count, rec = c
             # first stage: f(x); right after a crossing its derivative is taken a hair inside
             # the side the flow enters (x_n = x otherwise, and k1 is plainly f(x))
-            fx = f(x, args)
+            sg = jax.lax.stop_gradient
+            sga = jax.tree_util.tree_map(sg, args)
+            fx = f(sg(x), sga)     # its value only (the derivative is fn's)
             nudge = jnp.where(entering, 1e-10 * rem, 0.0)
-            fn = f(x + jax.lax.stop_gradient(nudge * fx), args)
-            k1 = jax.lax.stop_gradient(fx) + fn - jax.lax.stop_gradient(fn)
-            step = lambda tau: rk_step(f, x, tau, args, method, k1=k1)
+            fn = f(x + sg(nudge * fx), args)
+            k1 = fx + fn - sg(fn)
+            step = lambda tau: rk_step(f, x, tau, args, method, k1=k1, looped=True)
             xe = step(rem)
             ge = g(xe, args)
             crossed = (ge * sides < 0) & ~used & (count < K)
@@ -174,12 +181,12 @@ def event_step(f: Callable, g: Callable, x, sides, h, args, method: str = "rk4",
             j = jnp.argmin(frac)
             hit = jnp.any(crossed)
             def locate(_):
-                # the crossing on the cubic Hermite interpolant of the sub-step (no f
-                # evaluations in the iteration), then one Newton correction on the Runge–Kutta
-                # step itself, which also carries the implicit derivative dτ = −∂g_j/(dg_j/dτ)
-                fe = jax.lax.stop_gradient(f(xe, args))
-                xa, fa, xb = (jax.lax.stop_gradient(v) for v in (x, fx, xe))
-                hr = jax.lax.stop_gradient(rem)
+                # the crossing on the cubic Hermite interpolant of the sub-step, one Newton
+                # correction on the Runge–Kutta step, then the correction that carries the
+                # implicit derivative dτ = −∂g_j/(dg_j/dτ); all but that last on stop-gradient
+                # inputs (no derivative traced)
+                xa, fa, xb, hr = sg(x), fx, sg(xe), sg(rem)
+                fe = f(xb, sga)
 
                 def hermite(tau):
                     th = tau / hr
@@ -187,19 +194,25 @@ def event_step(f: Callable, g: Callable, x, sides, h, args, method: str = "rk4",
                             + (th**3 - 2 * th**2 + th) * hr * fa
                             + (-2 * th**3 + 3 * th**2) * xb + (th**3 - th**2) * hr * fe)
 
-                Gj = lambda tau: g(hermite(tau), args)[j]
-                tau0 = jnp.clip(jax.lax.stop_gradient(frac[j]), 0.0, 1.0) * rem
+                Gj = lambda tau: g(hermite(tau), sga)[j]
+                tau0 = jnp.clip(sg(frac[j]), 0.0, 1.0) * rem
                 tau_star = _bracketed_root(Gj, jnp.zeros_like(hr), hr, sides[j], tau0)
-                # one Newton iteration on the Runge–Kutta step (the Hermite root is third
-                # order),
-                xs, dxs = jax.jvp(step, (tau_star,), (jnp.ones_like(tau_star),))
-                gs, dgs = jax.jvp(lambda z: g(z, args), (xs,), (dxs,))
-                tau_star = jax.lax.stop_gradient(jnp.clip(
-                    tau_star - gs[j] / jnp.where(dgs[j] == 0, jnp.inf, dgs[j]), 0.0, hr))
-                # then the correction that carries the implicit derivative
-                xs, dxs = jax.jvp(step, (tau_star,), (jnp.ones_like(tau_star),))
-                gs, dgs = jax.jvp(lambda z: g(z, args), (xs,), (dxs,))
-                corr = -gs[j] / jax.lax.stop_gradient(jnp.where(dgs[j] == 0, jnp.inf, dgs[j]))
+                step_sg = lambda tau: rk_step(f, xa, tau, sga, method, k1=sg(k1), looped=True)
+
+                def newton(i, c):   # i = 1: only dx/dτ, dg/dτ at the corrected root
+                    tau, _, _ = c
+                    xs, dxs = jax.jvp(step_sg, (tau,), (jnp.ones_like(tau),))
+                    gs, dgs = jax.jvp(lambda z: g(z, sga), (xs,), (dxs,))
+                    den = jnp.where(dgs[j] == 0, jnp.inf, dgs[j])
+                    return jnp.where(i == 0, jnp.clip(tau - gs[j] / den, 0.0, hr), tau), dxs, den
+
+                tau_star, dxs, den = jax.lax.fori_loop(
+                    0, 2, newton, (tau_star, jnp.zeros_like(x), jnp.ones_like(tau_star)))
+                # (the term d(dx/dτ)·corr of its derivative, corr at rounding level, is dropped)
+                xs = step(tau_star)
+                gs = g(xs, args)
+                corr = -gs[j] / den
+                dgs = jax.jvp(lambda z: g(z, sga), (sg(xs),), (dxs,))[1]
                 return tau_star + corr, xs + dxs * corr, gs + dgs * corr
 
             # the last sub-step of a step (nothing more crossed) skips the search
@@ -300,20 +313,14 @@ def trajectory_batched(f: Callable, X0, T, P, n_steps: int, method: str = "rk4",
 
 
 def flow(f: Callable, x0, T, args, n_steps: int, method: str = "rk4", surfaces=None):
-    """``φ(x0, T)``: ``n_steps`` fixed steps of size ``T/n_steps`` (smooth in ``x0``, ``T``, args).
-
-    ``surfaces``: optional ``g(x, args) -> (k,)``; steps then stop exactly on each crossing.
-    """
+    """``φ(x0, T)``: ``n_steps`` fixed steps of size ``T/n_steps`` (smooth in ``x0``, ``T``, args);
+    with ``surfaces`` (``g(x, args) -> (k,)``) the steps stop exactly on each crossing."""
     h = T / n_steps
     if surfaces is None:
         return jax.lax.fori_loop(0, n_steps, lambda i, x: rk_step(f, x, h, args, method), x0)
     sides = initial_sides(f, surfaces, x0, args)
 
-    def body(i, c):
-        x, s = c
-        x, s, _ = event_step(f, surfaces, x, s, h, args, method)
-        return x, s
-
+    body = lambda i, c: event_step(f, surfaces, c[0], c[1], h, args, method)[:2]
     return jax.lax.fori_loop(0, n_steps, body, (x0, sides))[0]
 
 

@@ -220,9 +220,13 @@ class CycleCurve(Curve):
         mu = self.method.multipliers(self.fns, pt.J, y, pvec, n)
         triv, rest = floquet.split_trivial(mu)
         extremes = None
+        known = getattr(self.method, "extras", None)
+        known = known(self.fns, y, pvec) if known is not None else None
         if "summary" in self.fns:  # one integration through the surfaces: extent and extremes
             lo, hi, extremes = self.fns["summary"](jnp.asarray(x0), T, jnp.asarray(pvec))
             lohi, extremes = np.stack([np.asarray(lo), np.asarray(hi)]), np.asarray(extremes)
+        elif known is not None:   # computed by the corrector in the same compiled call
+            lohi = known[1:]
         else:
             lohi = np.asarray(self.fns["extent"](jnp.asarray(x0), T, jnp.asarray(pvec)))
         amplitude = np.max(np.abs(lohi), axis=0)

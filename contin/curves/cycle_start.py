@@ -40,6 +40,27 @@ def _method(method, shooting) -> OrbitMethod:
     return method
 
 
+def _dJ_along_branch(problem: Problem):
+    """Compiled ``(x*, pvec, e_k, A, V) -> (dJ/dp) v`` for the rows ``v`` of ``V``: the
+    derivative of the Jacobian along the equilibrium branch, ``x_p = −A⁻¹ f_p`` (one compiled
+    call; evaluated op by op it cost a tenth of a second per branch)."""
+    def build():
+        f = problem.f
+
+        def dJ(x, pv, e, A, V):
+            xp = -jnp.linalg.solve(A, jax.jvp(lambda p: f(x, p), (pv,), (e,))[1])
+
+            def one(v):
+                g = lambda y, p: jax.jvp(lambda z: f(z, p), (y,), (v,))[1]
+                return jax.jvp(g, (x, pv), (xp, e))[1]
+
+            return jax.vmap(one)(V)
+
+        return jax.jit(dJ)
+
+    return problem.cached("hopf_start_dJ", build)
+
+
 def _hopf_start(problem: Problem, sp: SpecialPoint, k: int, method: OrbitMethod):
     """Predictor and constraint direction of the first orbit near a Hopf point.
 
@@ -70,17 +91,10 @@ def _hopf_start(problem: Problem, sp: SpecialPoint, k: int, method: OrbitMethod)
     pl = pl / np.conj(np.vdot(pl, q))
     e_k = np.zeros_like(pvec)
     e_k[k] = 1.0
-    f = problem.f
-    fp = np.asarray(jax.jvp(lambda pv: f(jnp.asarray(x_star), pv), (jnp.asarray(pvec),),
-                            (jnp.asarray(e_k),))[1])
-    xp = -np.linalg.solve(A, fp)
-
-    def dJq(v):
-        g = lambda x, pv: jax.jvp(lambda y: f(y, pv), (x,), (jnp.asarray(v),))[1]
-        return np.asarray(jax.jvp(g, (jnp.asarray(x_star), jnp.asarray(pvec)),
-                                  (jnp.asarray(xp), jnp.asarray(e_k)))[1])
-
-    dq = dJq(q.real) + 1j * dJq(q.imag)
+    dJ = np.asarray(_dJ_along_branch(problem)(jnp.asarray(x_star), jnp.asarray(pvec),
+                                              jnp.asarray(e_k), jnp.asarray(A),
+                                              jnp.asarray(np.stack([q.real, q.imag]))))
+    dq = dJ[0] + 1j * dJ[1]
     alpha = float(np.vdot(pl, dq).real)
     c1 = sp.data.get("c1")
     re_c1 = float(c1[0]) if c1 else None

@@ -41,6 +41,18 @@ def _segments(f, X, T, pvec, m, seg_steps, method, surfaces):
     return jax.lax.map(one, X) if surfaces is not None else jax.vmap(one)(X)
 
 
+def _core(f, n: int, m: int, seg_steps: int, method: str, surfaces):
+    """``R(y, pvec, args)``: the shooting residual at the parameter vector ``pvec``."""
+
+    def core(y, pvec, args):
+        X, T = y[: m * n].reshape(m, n), y[m * n]
+        ends = _segments(f, X, T, pvec, m, seg_steps, method, surfaces)
+        gaps = (ends - jnp.roll(X, -1, axis=0)).ravel()
+        return jnp.concatenate([gaps, ((X[0] - args["xr"]) @ args["fr"])[None]])
+
+    return core
+
+
 def make_residual(f, n: int, m: int, n_steps: int, method: str, surfaces=None):
     """The shooting residual ``R(u, args)`` with ``args = {p, k, xr, fr}``.
 
@@ -48,18 +60,129 @@ def make_residual(f, n: int, m: int, n_steps: int, method: str, surfaces=None):
     ``n_steps``: integration steps per period (``n_steps // m`` per segment); ``surfaces``:
     switching surfaces ``g(x, p) -> (k,)`` the flow steps exactly onto.
     """
-    seg_steps = max(1, n_steps // m)
+    core = _core(f, n, m, max(1, n_steps // m), method, surfaces)
 
     def residual(u, args):
-        pvec = args["p"].at[args["k"]].set(u[-1])
-        T = u[-2]
-        X = u[: m * n].reshape(m, n)
-        ends = _segments(f, X, T, pvec, m, seg_steps, method, surfaces)
-        gaps = (ends - jnp.roll(X, -1, axis=0)).ravel()
-        phase = (X[0] - args["xr"]) @ args["fr"]
-        return jnp.concatenate([gaps, phase[None]])
+        return core(u[:-1], args["p"].at[args["k"]].set(u[-1]), args)
 
     return residual
+
+
+def make_value_and_jacobian(f, n: int, m: int, n_steps: int, method: str, surfaces=None):
+    """``(u, args) -> (R(u), R_u(u))`` with the Jacobian split by columns.
+
+    ``jax.jacfwd`` of :func:`make_residual` pushes every tangent through ``pvec.at[k].set(p)``
+    with a traced ``k``: each of the ``m n + 2`` tangents then carries a derivative for *every*
+    parameter through every stage of every step (the wheelset's 19, the bogie's ~60).  Here the
+    ``m n + 1`` orbit columns are JVPs at a fixed ``pvec`` (no parameter tangents at all), their
+    primal is the residual itself, and the parameter column is one JVP on its own.  Same
+    numbers (the same discrete map, differentiated exactly), a fraction of the work.
+
+    With switching surfaces the second pass through the surface-stepping loop costs more (in
+    compile time above all: the bogie's 43 s against 66 s) than the parameter tangents save, so
+    there all ``m n + 2`` columns are one batched JVP (whose primal is the residual)."""
+    core = _core(f, n, m, max(1, n_steps // m), method, surfaces)
+
+    if surfaces is not None:
+        def batched(u, args):
+            R = lambda z: core(z[:-1], args["p"].at[args["k"]].set(z[-1]), args)
+            return jax.vmap(lambda v: jax.jvp(R, (u,), (v,)), out_axes=(None, 1))(
+                jnp.eye(u.size, dtype=u.dtype))
+
+        return batched
+
+    def value_and_jacobian(u, args):
+        y, q = u[:-1], u[-1]
+        pvec = args["p"].at[args["k"]].set(q)
+        Ry = lambda z: core(z, pvec, args)
+        F, Jy = jax.vmap(lambda v: jax.jvp(Ry, (y,), (v,)), out_axes=(None, 1))(
+            jnp.eye(y.size, dtype=u.dtype))
+        Jq = jax.jvp(lambda s: core(y, args["p"].at[args["k"]].set(s), args), (q,),
+                     (jnp.ones_like(q),))[1]
+        return F, jnp.concatenate([Jy, Jq[:, None]], axis=1)
+
+    return value_and_jacobian
+
+
+class _Corrector:
+    """The compiled dense shooting corrector (the call and packed output of
+    :func:`contin.continuation.make_corrector`, with extras between ``F_u`` and the four
+    statistics, which :class:`contin.continuation.Corrector` passes over).  ``extras(y, pvec)``:
+    what a recent converged call computed for the orbit ``y`` at the parameters ``pvec`` (``f(x0)``
+    and the orbit's extent), so that ``describe`` and ``accept`` need no integration of their
+    own; None when unknown (then they compute it)."""
+
+    dense = True
+
+    def __init__(self, jitted, size: int, n: int, keep: int = 16):
+        self.jitted, self.size, self.n, self.keep = jitted, size, n, keep
+        self._seen: dict = {}
+
+    def __call__(self, u_pred, t, args, tol, max_iter):
+        out = np.asarray(self.jitted(u_pred, t, args, tol, max_iter))
+        m, n = self.size + 1, self.n
+        if out[-3] == 1.0:   # converged: keep its extras, keyed by the orbit and parameters
+            e = 2 * m + (m - 1) * m
+            pvec = np.array(args["p"], dtype=float)
+            pvec[int(args["k"])] = out[m - 1]
+            if len(self._seen) >= self.keep:
+                self._seen.pop(next(iter(self._seen)))
+            self._seen[out[: m - 1].tobytes() + pvec.tobytes()] = \
+                out[e: e + 3 * n].reshape(3, n).copy()
+        return out
+
+    def extras(self, y, pvec):
+        return self._seen.get(np.asarray(y, dtype=float).tobytes()
+                              + np.asarray(pvec, dtype=float).tobytes())
+
+
+def make_dense_corrector(f, n: int, m: int, n_steps: int, method: str, surfaces, label: str,
+                         extent=None):
+    """Newton's method on the bordered shooting system and the new tangent, as
+    :func:`contin.continuation.make_corrector` does with ``linear="dense"`` — the same iterates —
+    but with :func:`make_value_and_jacobian` (the residual is the primal of the Jacobian's JVPs,
+    the parameter column apart).  ``extent(x0, T, pvec) -> (2, n)``: computed at the converged
+    orbit in the same compiled call, with ``f(x0)``, as the extras (:class:`_Corrector`)."""
+    from ..continuation import trace_counts
+
+    vj = make_value_and_jacobian(f, n, m, n_steps, method, surfaces)
+
+    def solve(J, t, g):
+        return jnp.linalg.solve(jnp.vstack([J, t[None, :]]), g)
+
+    def correct(u_pred, t, args, tol, max_iter):
+        trace_counts[label] += 1
+
+        def cond(state):
+            u, it, done, ok = state
+            return (~done) & ok & (it < max_iter)
+
+        def body(state):
+            u, it, done, ok = state
+            F, J = vj(u, args)
+            du = solve(J, t, jnp.concatenate([F, (t @ (u - u_pred))[None]]))
+            u_new = u - du
+            finite = jnp.all(jnp.isfinite(u_new))
+            small = jnp.max(jnp.abs(du)) <= tol * (1.0 + jnp.max(jnp.abs(u_new)))
+            return u_new, it + 1, small & finite, finite
+
+        u, it, done, ok = jax.lax.while_loop(
+            cond, body, (u_pred, jnp.asarray(0), jnp.asarray(False), jnp.asarray(True)))
+        F, J = vj(u, args)
+        tau = solve(J, t, jnp.zeros_like(u).at[-1].set(1.0))
+        tau = tau / jnp.linalg.norm(tau)
+        tau = jnp.where(tau @ t < 0, -tau, tau)
+        fnorm = jnp.max(jnp.abs(F))
+        converged = done & ok & jnp.all(jnp.isfinite(F)) & jnp.all(jnp.isfinite(tau))
+        pvec = args["p"].at[args["k"]].set(u[-1])
+        x0, T = u[:n], u[m * n]
+        lohi = (extent(x0, T, pvec) if extent is not None
+                else jnp.full((2, n), jnp.nan, dtype=u.dtype))
+        return jnp.concatenate([u, tau, J.ravel(), f(x0, pvec), lohi.ravel(),
+                                jnp.stack([it.astype(u.dtype), converged.astype(u.dtype), fnorm,
+                                           jnp.zeros((), u.dtype)])])
+
+    return _Corrector(jax.jit(correct), m * n + 1, n)
 
 
 def orbit_flow(f, n: int, m: int, n_steps: int, method: str, surfaces=None):
@@ -164,8 +287,20 @@ class Shooting(OrbitMethod):
 
     # -- the phase condition's reference ---------------------------------------------------------
     def reference_args(self, fns, y, pvec, n) -> dict:
-        """``xr``: the reference orbit's initial point, ``fr = f(xr)``."""
+        """``xr``: the reference orbit's initial point, ``fr = f(xr)`` (from the corrector's
+        extras when it has just computed this orbit)."""
+        known = self.extras(fns, y, pvec)
+        if known is not None:
+            return {"xr": jnp.asarray(self.start_point(y, n), dtype=float),
+                    "fr": jnp.asarray(known[0])}
         return self.reference_at(fns, self.start_point(y, n), self.period(y, n), pvec, n)
+
+    @staticmethod
+    def extras(fns, y, pvec):
+        """``[f(x0), min, max]`` (``(3, n)``) of the orbit ``y`` at ``pvec`` when the dense
+        corrector has just computed it (the extent is NaN with switching surfaces), else None."""
+        get = getattr(fns.get("correct"), "extras", None)
+        return None if get is None else get(y, pvec)
 
     def reference_at(self, fns, x0, period, pvec, n) -> dict:
         xr = np.asarray(x0, float)
@@ -201,9 +336,14 @@ class Shooting(OrbitMethod):
                 _, lo, hi = jax.lax.fori_loop(0, steps, body, (x0, x0, x0))
                 return jnp.stack([lo, hi])
 
+            if linear == "dense":
+                correct = make_dense_corrector(f, n, m, steps, scheme, g, label,
+                                               None if g is not None else extent)
+            else:
+                correct = cont.make_corrector(residual, label, linear)
             fns = {
                 "residual": residual,
-                "correct": cont.make_corrector(residual, label, linear),
+                "correct": correct,
                 "f": jax.jit(f),
                 "jac": jax.jit(jax.jacfwd(f)),
                 "extent": jax.jit(extent),
