@@ -130,3 +130,39 @@ def test_collocation_refuses_switching_surfaces_and_bad_options():
     with pytest.raises(contin.InputError, match="ncol"):
         contin.Collocation(ncol=1)
     assert contin.Collocation(ntst=10).doubled() == contin.Collocation(ntst=20)
+
+
+def test_lpc_curve_from_a_collocation_branch_finds_the_exact_cusp_of_cycles():
+    """cusp_of_cycles: the folds of cycles (beta1, beta2) = (-2 s³, 3 s²), s = r² - 1, meet in a
+    cusp of cycles at beta1 = beta2 = 0 (exact); the LPC curve runs on collocation's dense path."""
+    eq = contin.equilibria("cusp_of_cycles", "beta1", stop=0.0)
+    po = contin.cycles(eq.special("H", 1), stop=1.0, method=contin.Collocation(ntst=20))
+    lpc1 = po.special("LPC", 1)
+    assert lpc1.params["beta1"] == pytest.approx(2 * 0.4**3, abs=1e-9)     # s = -0.4
+    curve = contin.lpc_curve(lpc1, "beta2", stop=-0.1)
+    (cpc,) = curve.special("CPC")
+    assert cpc.converged
+    assert abs(cpc.params["beta1"]) < 1e-9 and abs(cpc.params["beta2"]) < 1e-9
+    s = curve.x[:, 0] ** 2 + curve.x[:, 1] ** 2 - 1
+    np.testing.assert_allclose(curve.param_values[:, 1], 3 * s**2, atol=1e-8)
+    np.testing.assert_allclose(curve.param_values[:, 0], -2 * s**3, atol=1e-8)
+
+
+def test_switching_at_rossler_pd_onto_the_doubled_collocation_orbit():
+    """Collocation(linear="dense") packs the Jacobian, so a PD switches: the doubled orbit (twice
+    the intervals) period-doubles again at the brute-force C_PD2 (tests/test_cycles.py)."""
+    import warnings
+
+    warnings.simplefilter("ignore", RuntimeWarning)
+    C_PD1, C_PD2 = 2.8324450318, 3.8373581658
+    eq = contin.equilibria("rossler", "c", stop=0.3)
+    method = contin.Collocation(ntst=30, linear="dense")
+    po = contin.cycles(eq.special("H", 1), stop=3.0, method=method)
+    pd = po.special("PD", 1)
+    assert pd.params["c"] == pytest.approx(C_PD1, rel=1e-8)
+    doubled = contin.cycles(po.point("PD1"), stop=4.0, method=method)
+    assert method_from_settings(doubled.settings) == contin.Collocation(ntst=60, linear="dense")
+    assert doubled.period[0] == pytest.approx(2 * pd.data["period"], rel=1e-3)
+    assert doubled.values[0] == pytest.approx(pd.params["c"], abs=0.05)
+    (pd2,) = doubled.special("PD")
+    assert pd2.converged and pd2.params["c"] == pytest.approx(C_PD2, rel=1e-6)

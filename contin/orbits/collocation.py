@@ -164,9 +164,13 @@ class Collocation(OrbitMethod):
         return self.packed(X, period), self.packed(D, 0.0)
 
     def push(self, w, n):
-        """``w`` at every node (the whole orbit shifted along ``w``), not the critical Floquet
-        eigenvector propagated around the orbit."""
-        return self.packed(np.tile(np.asarray(w, float), (self.nodes, 1)), 0.0)
+        """The switch onto the period-doubled orbit (``self`` is the doubled method): ``+w`` at
+        the nodes of the first half of the period and ``−w`` on the second, the sign pattern of
+        the critical Floquet eigenvector (``v(s + ½) = −v(s)`` on the doubled orbit); the
+        direction is orthogonal to every orbit traversed twice, so Newton's method cannot fall
+        back onto the single orbit. (Not the eigenvector propagated around the orbit.)"""
+        sign = np.where(cm.node_positions(self.tau, self.ncol) < 0.5, 1.0, -1.0)
+        return self.packed(sign[:, None] * np.asarray(w, float)[None, :], 0.0)
 
     def linear_for(self, unknowns: int) -> str:
         if self.linear == "auto":
