@@ -238,11 +238,22 @@ class Collocation(OrbitMethod):
         """The mesh, and the reference orbit ``y`` at the collocation points: values ``cx`` and
         derivatives ``cdx`` (with respect to ``s = t/T``)."""
         _, _, L, D = cm.collocation_matrices(self.ncol)
-        Xi = self.states(y, n)[cm.intervals(self.ntst, self.ncol)]
-        h = np.diff(self.tau)
+        Xi = self.states(y, n)[self._intervals]
         cx = np.einsum("ci,jin->jcn", L, Xi)
-        cdx = np.einsum("ci,jin->jcn", D, Xi) / h[:, None, None]
-        return {"mesh": jnp.asarray(self.tau), "cx": jnp.asarray(cx), "cdx": jnp.asarray(cdx)}
+        cdx = np.einsum("ci,jin->jcn", D, Xi) / self._widths[:, None, None]
+        return {"mesh": self._mesh_traced, "cx": jnp.asarray(cx), "cdx": jnp.asarray(cdx)}
+
+    @functools.cached_property
+    def _intervals(self) -> np.ndarray:
+        return cm.intervals(int(self.ntst), int(self.ncol))
+
+    @functools.cached_property
+    def _widths(self) -> np.ndarray:
+        return np.diff(self.tau)
+
+    @functools.cached_property
+    def _mesh_traced(self):
+        return jnp.asarray(self.tau)
 
     # -- compiled functions ----------------------------------------------------------------------
     def compiled(self, problem, linear: str) -> dict:
@@ -280,7 +291,10 @@ class Collocation(OrbitMethod):
             return {
                 "residual": system.residual,
                 "correct": lin.make_corrector(system, label, dense),
-                "pencil": jax.jit(system.pencil),
+                "pencil": jax.jit(lambda y, pvec, mesh: jnp.stack(system.pencil(
+                    jnp.append(y, pvec[0]), {"p": pvec, "k": 0, "mesh": mesh,
+                                             "cx": jnp.zeros((self.ntst, self.ncol, n)),
+                                             "cdx": jnp.zeros((self.ntst, self.ncol, n))}))),
                 "sample": jax.jit(sample),
                 "f": jax.jit(f),
                 "jac": jax.jit(jax.jacfwd(f)),
@@ -292,14 +306,11 @@ class Collocation(OrbitMethod):
         return problem.cached(key, build)
 
     def _pencil(self, fns, y, pvec, n):
-        """The pencil of the periodic QR reduction at the orbit ``y`` (the phase reference is
-        not involved: zeros)."""
-        pvec = np.asarray(pvec, float)
-        u = jnp.asarray(np.append(np.asarray(y, float), pvec[0]))
-        zero = jnp.zeros((self.ntst, self.ncol, n))
-        args = {"p": jnp.asarray(pvec), "k": jnp.asarray(0, dtype=jnp.int32),
-                "mesh": jnp.asarray(self.tau), "cx": zero, "cdx": zero}
-        return fns["pencil"](u, args)
+        """``(P, S)`` of the periodic QR reduction at the orbit ``y`` (the phase reference is not
+        involved)."""
+        P, S = np.asarray(fns["pencil"](np.asarray(y, float), np.asarray(pvec, float),
+                                        self.tau))
+        return P, S
 
     def multipliers(self, fns, J, y, pvec, n):
         """By the periodic QR reduction of the condensed blocks at the orbit ``y`` (``J`` is not

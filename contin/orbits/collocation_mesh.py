@@ -22,6 +22,7 @@ size share one compilation.
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -45,12 +46,16 @@ def _lagrange(nodes: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]
     return L, D
 
 
+@functools.lru_cache(maxsize=None)
 def collocation_matrices(ncol: int):
     """Gauss–Legendre points ``z`` and weights ``w`` on [0, 1], and the Lagrange values ``L`` and
-    derivatives ``D`` there of the basis on ``ncol + 1`` equally spaced nodes."""
+    derivatives ``D`` there of the basis on ``ncol + 1`` equally spaced nodes (cached: read
+    only)."""
     g, w = np.polynomial.legendre.leggauss(ncol)
     z, w = 0.5 * (g + 1.0), 0.5 * w
     L, D = _lagrange(np.linspace(0.0, 1.0, ncol + 1), z)
+    for a in (z, w, L, D):
+        a.flags.writeable = False
     return z, w, L, D
 
 
