@@ -86,8 +86,8 @@ def hopf_terms(B, C, label: str):
     """Compiled: every vector ``c1`` is made of at a Hopf point, in one call (a Hopf curve needs
     ``c1`` at every point; term by term on the host it cost 3 ms a point, most of it calls).
 
-    ``terms(A, x, args, omega_guess)`` returns ``(eigenvalues of A, λ, q, p, Bqq, Bqq̄, Cqqq̄,
-    B(q, h11), B(q̄, h20))`` with the normalisation of :func:`hopf_coefficients`; the eigenvectors
+    ``terms(A, x, args, omega_guess)`` returns ``[eigenvalues of A, λ, q, p, Bqq, Bqq̄, Cqqq̄,
+    B(q, h11), B(q̄, h20)]`` packed in one complex vector, with the normalisation of :func:`hopf_coefficients`; the eigenvectors
     by LAPACK's ``geev`` as with numpy.
     """
 
@@ -110,8 +110,10 @@ def hopf_terms(B, C, label: str):
         Ac = A.astype(q.dtype)
         h11 = jnp.linalg.solve(Ac, Bqqb)
         h20 = jnp.linalg.solve(2j * lam.imag * jnp.eye(n, dtype=q.dtype) - Ac, Bqq)
-        return (w, lam, q, p, Bqq, Bqqb, Cqqqb, _traced_complex_form(B, x, args, q, h11),
-                _traced_complex_form(B, x, args, qb, h20))
+        # one packed vector: one transfer to the host, not nine
+        return jnp.concatenate([w, lam[None], q, p, Bqq, Bqqb, Cqqqb,
+                                _traced_complex_form(B, x, args, q, h11),
+                                _traced_complex_form(B, x, args, qb, h20)])
 
     return jax.jit(terms)
 
@@ -175,8 +177,9 @@ def hopf_coefficients(A, x, args, terms, omega_guess: float, state_names=None, f
     """
     A = np.asarray(A, dtype=float)
     n = A.shape[0]
-    lam_all, lam, q, p, Bqq, Bqqb, Cqqqb, Bqh11, Bqbh20 = (
-        np.asarray(v) for v in terms(A, np.asarray(x, float), args, float(omega_guess)))
+    packed = np.asarray(terms(A, np.asarray(x, float), args, float(omega_guess)))
+    lam_all, lam = packed[:n], packed[n]
+    q, p, Bqq, Bqqb, Cqqqb, Bqh11, Bqbh20 = packed[n + 1:].reshape(7, n)
     omega = float(lam.imag)
     out = {"omega": omega, "q": q, "p": p}
     if omega <= 0:

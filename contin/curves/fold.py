@@ -62,7 +62,7 @@ class FoldCurve(TwoParameterCurve):
 
     def _set_c(self, c):
         c = np.asarray(c, float)
-        self.args = {**self.parameter_args(), "c": jnp.asarray(c / (c @ c))}
+        self.args = {**self.parameter_args(), "c": np.asarray(c / (c @ c))}
 
     @classmethod
     def begin(cls, req: CurveRequest, p1_max: float | None = None):
@@ -92,7 +92,7 @@ class FoldCurve(TwoParameterCurve):
         n = self.n
         x = pt.u[:n]
         pvec = self.pvec_at(pt.u)
-        A = np.asarray(self.fns["jac"](jnp.asarray(x), jnp.asarray(pvec)))
+        A = np.asarray(self.fns["jac"](np.asarray(x), np.asarray(pvec)))
         lam = np.linalg.eigvals(A)
         if self.refs is None:
             U, _, Vt = np.linalg.svd(A)
@@ -105,7 +105,7 @@ class FoldCurve(TwoParameterCurve):
                               np.append(np.zeros(n), 1.0))[:n]
         v, phi = v / np.linalg.norm(v), phi / np.linalg.norm(phi)
         pv = float(phi @ v)
-        Bvv = np.real(complex_form(self.fns["B"], x, jnp.asarray(pvec), v, v))
+        Bvv = np.real(complex_form(self.fns["B"], x, np.asarray(pvec), v, v))
         a = 0.5 * float(phi @ Bvv) / pv if abs(pv) > 1e-14 else None
         return {"eigenvalues": lam, "A": A, "a": a, "pv": pv, "stable": False, "n_unstable": 0,
                 "omega": 0.0, "c1": None, "l1": None}

@@ -85,8 +85,8 @@ class HopfCurve(TwoParameterCurve):
 
     def _set_c(self, c):
         c = np.asarray(c, float)
-        self.args = {**self.parameter_args(), "w0": jnp.asarray(self.w0),
-                     "c": jnp.asarray(c / (c @ c))}
+        self.args = {**self.parameter_args(), "w0": np.asarray(float(self.w0)),
+                     "c": c / (c @ c)}
 
     def accept(self, pt: Point) -> None:
         self._set_c(pt.u[self.n:2 * self.n])

@@ -94,7 +94,7 @@ class LPCCurve(TwoParameterCurve):
         phase condition (``ref``), and the normalisation ``c`` of the null vector."""
         c = np.asarray(c, float)
         ref = self.method.reference_args(self.orbit_fns, np.asarray(y, float), pvec, self.n)
-        self.args = {**self.parameter_args(), "ref": ref, "c": jnp.asarray(c / (c @ c))}
+        self.args = {**self.parameter_args(), "ref": ref, "c": np.asarray(c / (c @ c))}
 
     def accept(self, pt: Point) -> None:
         N = self.size
@@ -106,8 +106,8 @@ class LPCCurve(TwoParameterCurve):
         y = pt.u[:N]
         T = self.method.period(y, n)
         x0 = self.method.start_point(y, n)
-        lohi = np.asarray(self.orbit_fns["extent"](jnp.asarray(x0), T,
-                                                   jnp.asarray(self.pvec_at(pt.u))))
+        lohi = np.asarray(self.orbit_fns["extent"](np.asarray(x0), T,
+                                                   np.asarray(self.pvec_at(pt.u))))
         ptp = float(np.max(lohi[1] - lohi[0]))
         if self.ptp0 is None:
             self.ptp0 = ptp
@@ -120,7 +120,7 @@ class LPCCurve(TwoParameterCurve):
             if ref is not None and psi @ ref < 0:
                 psi = -psi
             w = pt.u[N:2 * N]
-            Ryy = np.asarray(self.fns["second"](jnp.asarray(pt.u), self.args))
+            Ryy = np.asarray(self.fns["second"](np.asarray(pt.u), self.args))
             info["psi"] = psi
             info["a"] = float(psi @ Ryy) / float(w @ w)
         return info

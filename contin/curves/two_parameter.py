@@ -154,9 +154,11 @@ class TwoParameterCurve(Curve):
 
     def parameter_args(self) -> dict:
         """The traced arguments every two-parameter residual reads."""
-        return {"p": jnp.asarray(self.pvec), "k1": jnp.asarray(self.k1, dtype=jnp.int32),
-                "k2": jnp.asarray(self.k2, dtype=jnp.int32), "log": jnp.asarray(self.log),
-                "log1": jnp.asarray(self.log1)}
+        # numpy, not jax arrays: a jnp.asarray is a dispatch (~50 us), and these are rebuilt at
+        # every accepted point of a curve (jit takes numpy arrays as they are)
+        return {"p": np.array(self.pvec, float), "k1": np.asarray(self.k1, dtype=np.int32),
+                "k2": np.asarray(self.k2, dtype=np.int32), "log": np.asarray(bool(self.log)),
+                "log1": np.asarray(bool(self.log1))}
 
     def domain_end(self, pt: Point):
         """``("bound", message)`` where the first parameter leaves its domain (a speed <= 0)."""
