@@ -120,7 +120,8 @@ class EquilibriumCurve(Curve):
         self.param_index = problem.n
         self.pvec = problem.param_vector()
         self.fns = _compiled(problem)
-        self.args = {"p": jnp.asarray(self.pvec), "k": jnp.asarray(self.k, dtype=jnp.int32)}
+        # numpy: an eager jnp.asarray compiles a small program on first use (25 ms each)
+        self.args = {"p": np.array(self.pvec, float), "k": np.asarray(self.k, dtype=np.int32)}
         self._bp = BorderedDeterminant()
         # all eigenvalues (small n), or the `eigenvalues` rightmost ones by Arnoldi (large n)
         self.n_eig = eigenvalues if eigenvalues and eigenvalues < problem.n - 2 else None
