@@ -12,6 +12,7 @@ from scipy.integrate import solve_ivp
 
 import contin
 from contin.orbits import collocation_mesh as cm
+from contin.orbits import method_from_settings
 
 # problems/rossler.py: PD of the period-1 orbit (brute force, tests/test_cycles.py)
 C_PD1, T_PD1 = 2.8324450318, 5.7698200167
@@ -22,21 +23,26 @@ def _vdp(x, p):
     return jnp.array([x[1], p["mu"] * (1 - x[0] ** 2) * x[1] - x[0]])
 
 
-@pytest.fixture(scope="module")
-def van_der_pol():
-    """Van der Pol at mu = 10 (a relaxation oscillation: slow drifts and fast jumps), and its
-    period by scipy's Radau (rtol 1e-12) between two successive maxima of x."""
-    prob = contin.Problem(_vdp, x0=[2.0, 0.0], params={"mu": MU_VDP}, state=("x", "y"),
-                          name="van_der_pol_test")
+def _radau_orbit(mu):
+    """A point on van der Pol's limit cycle (a maximum of x) and its period, by scipy's Radau
+    (rtol 1e-12) between two successive maxima of x."""
     ev = lambda t, x: x[1]
     ev.direction = -1
-    jac = lambda t, x: [[0.0, 1.0], [-2 * MU_VDP * x[0] * x[1] - 1, MU_VDP * (1 - x[0] ** 2)]]
-    s = solve_ivp(lambda t, x: [x[1], MU_VDP * (1 - x[0] ** 2) * x[1] - x[0]],
-                  (0, 8 * MU_VDP), [2.0, 0.0], method="Radau", rtol=1e-12, atol=1e-12,
+    jac = lambda t, x: [[0.0, 1.0], [-2 * mu * x[0] * x[1] - 1, mu * (1 - x[0] ** 2)]]
+    s = solve_ivp(lambda t, x: [x[1], mu * (1 - x[0] ** 2) * x[1] - x[0]],
+                  (0, 8 * mu), [2.0, 0.0], method="Radau", rtol=1e-12, atol=1e-12,
                   events=ev, jac=jac)
     te, xe = s.t_events[0], s.y_events[0]
     assert te[-1] - te[-2] == pytest.approx(te[-2] - te[-3], rel=1e-9)
-    return prob, xe[-1], te[-1] - te[-2]
+    return xe[-1], te[-1] - te[-2]
+
+
+@pytest.fixture(scope="module")
+def van_der_pol():
+    """Van der Pol at mu = 10 (a relaxation oscillation: slow drifts and fast jumps)."""
+    prob = contin.Problem(_vdp, x0=[2.0, 0.0], params={"mu": MU_VDP}, state=("x", "y"),
+                          name="van_der_pol_test")
+    return (prob, *_radau_orbit(MU_VDP))
 
 
 def test_adapted_mesh_resolves_a_relaxation_oscillation(van_der_pol):
@@ -59,6 +65,21 @@ def test_adapted_mesh_resolves_a_relaxation_oscillation(van_der_pol):
     assert contin.Collocation.from_settings(adapted.to_settings()) == adapted
     d = adapted.doubled()
     assert d.ntst == 80 and np.allclose(d.tau[:41], adapted.tau / 2)
+
+
+@pytest.mark.filterwarnings("ignore:the trivial Floquet multiplier")
+def test_a_branch_keeps_its_adapted_mesh(van_der_pol):
+    """The adapted mesh, chosen at the start, serves the whole branch: from mu = 10 to 10.5 the
+    period stays within 1e-5 of Radau's at the end."""
+    prob, x0, T = van_der_pol
+    method = contin.Collocation(ntst=40).adapted(prob, x0, T)
+    po = contin.cycles_from_orbit(prob, x0, T, "mu", stop=10.5, method=method)
+    assert po.status == "completed" and po.values[-1] == pytest.approx(10.5, abs=1e-12)
+    assert method_from_settings(po.settings) == method
+    _, T_end = _radau_orbit(10.5)
+    assert po.period[-1] == pytest.approx(T_end, rel=1e-5)
+    # the other multiplier is tiny (strongly damped); the trivial one shows the discretisation error
+    assert np.max(po.trivial_error) < 1e-4
 
 
 def test_equidistribution_of_a_known_density():
