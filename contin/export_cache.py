@@ -81,9 +81,9 @@ def _source_digest() -> str:
 def _problems_dir() -> "tuple[str, str]":
     """The built-in problems' folder and the digest of every file in it (once per process)."""
     if _state["problems"] is None:
-        from .problem import _problems_package
+        import importlib
 
-        root = os.path.abspath(list(_problems_package().__path__)[0])
+        root = os.path.abspath(list(importlib.import_module("contin.problems").__path__)[0])
         _state["problems"] = (root, _tree_digest(root, None))
     return _state["problems"]
 
