@@ -50,6 +50,15 @@ alternating (contin, AUTO, contin, AUTO ...):
     ``per point``: the call time / the points of the branch (contin: stored points; AUTO: the
     points of its fort.7, one per step as NPR is large), and AUTO's exe time / its points.
 
+(d) ``phases``: where a warm contin process spends its time, one extra run of each command in
+    a process of this file (``--phase-worker``, the CLI's ``main`` called in process):
+    ``import_jax_s``, ``import_contin_s`` (beyond JAX, with the CLI), and inside the command
+    JAX's own monitoring durations: ``trace_s`` (Python tracing to jaxprs), ``lower_s``
+    (jaxpr to MLIR), ``compile_s`` (XLA compile or the persistent cache's load), and ``rest_s``
+    (the continuation itself, files, everything else). Traced programs of built-in problems
+    are read back from ``contin/export_cache.py``'s entries, so a warm run traces almost
+    nothing; ``trace_s`` shows what is left.
+
 Usage: ``python benchmarks/bench_vs_auto.py [--quick] [--repeats N]`` (default 3 repeats;
 ``--quick``: 1). Run it with the project's python (the one that has contin). A table (work,
 contin s, AUTO s, ratio contin/AUTO, points each) goes to stdout, followed by exactly one JSON
@@ -61,7 +70,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
 import platform
 import shutil
@@ -179,6 +187,39 @@ class AutoRunner:
         return t
 
 
+def phase_worker(argv: list) -> int:
+    """``--phase-worker CMD ARGS...``: the contin command in this process, one JSON line of the
+    time its phases took (see (d) in the module docstring)."""
+    import collections
+
+    t0 = time.perf_counter()
+    import jax  # noqa: F401  (timed: JAX's import)
+    from jax import monitoring
+
+    t1 = time.perf_counter()
+    acc: dict = collections.defaultdict(float)
+    monitoring.register_event_duration_secs_listener(
+        lambda event, duration, **kw: acc.__setitem__(event, acc[event] + duration))
+    from contin.cli import main as cli_main
+
+    t2 = time.perf_counter()
+    sys.argv = ["contin"] + argv
+    code = 0
+    try:
+        cli_main()
+    except SystemExit as e:
+        code = e.code or 0
+    t3 = time.perf_counter()
+    pick = lambda key: sum(v for k, v in acc.items() if k.endswith(key))
+    trace, lower = pick("jaxpr_trace_duration"), pick("jaxpr_to_mlir_module_duration")
+    comp = pick("backend_compile_duration")
+    print(json.dumps({"phases": {"import_jax_s": t1 - t0, "import_contin_s": t2 - t1,
+                                 "trace_s": trace, "lower_s": lower, "compile_s": comp,
+                                 "rest_s": (t3 - t2) - trace - lower - comp,
+                                 "command_s": t3 - t2, "exit": code}}))
+    return 0
+
+
 def auto_worker(task: str) -> int:
     """``--auto-worker eq|po|hc``: the work in this fresh process (one JSON line).
     ``--auto-worker inproc``: each work once untimed, then once timed (a JSON line of all)."""
@@ -274,6 +315,8 @@ def main() -> int:
     ap.add_argument("--quick", action="store_true", help="one run per measurement")
     ap.add_argument("--repeats", type=int, default=None, help="runs per measurement (3)")
     ap.add_argument("--auto-worker", default=None, help=argparse.SUPPRESS)
+    if len(sys.argv) > 1 and sys.argv[1] == "--phase-worker":
+        return phase_worker(sys.argv[2:])
     args = ap.parse_args()
     if args.auto_worker:
         return auto_worker(args.auto_worker)
@@ -326,6 +369,18 @@ def main() -> int:
                 if js is not None:
                     proc[t]["auto"].append(wall)
                     proc[t]["auto_js"] = js
+
+    # ---- (d) where a warm process spends its time ------------------------------------------------
+    phases = {}
+    for t in tasks:
+        log(f"(d) phases: {t}")
+        worker = [sys.executable, os.path.abspath(__file__), "--phase-worker"] + cmds[t][1:]
+        _, rc, out, err = run_proc(worker, work, env)
+        js = last_json(out) if rc == 0 else None
+        if js is None or "phases" not in js:
+            errors.append(f"contin {t} phases (rc {rc}): {err.strip()[-300:]}")
+        else:
+            phases[t] = js["phases"]
 
     # ---- (c) in process, warm ------------------------------------------------------------------
     log("(c) in process: importing contin, warm-up calls ...")
@@ -422,12 +477,18 @@ def main() -> int:
         av = f"{c['auto']:.8f}" if c["auto"] is not None else "-"
         cv = f"{c['contin']:.8f}" if c["contin"] is not None else "-"
         print(f"{c['what']:<32} contin {cv:>16}  AUTO {av:>16}  rel {d:>9}  {verdict}")
+    if phases:
+        print("\nwhere a warm contin process spends its time (s; one run each)")
+        keys = ("import_jax_s", "import_contin_s", "trace_s", "lower_s", "compile_s", "rest_s")
+        print(f"{'command':<8}" + "".join(f"{k[:-2]:>15}" for k in keys))
+        for t, ph in phases.items():
+            print(f"{t:<8}" + "".join(f"{ph[k]:15.3f}" for k in keys))
     for e in errors:
         print("FAILED:", e)
     compile_s = med([d.get("compile_s") for t in tasks for d in inproc[t]["auto"]])
     out = {"benchmark": "vs_auto", "repeats": repeats, "auto": have_auto, "auto_note": note,
            "bifpy_install_s": install_s, "tolerance": TOL, "agree": ok if have_auto else None,
-           "checks": checks, "rows": rows,
+           "checks": checks, "rows": rows, "phases": phases,
            "auto_compile_s_per_call": compile_s,
            "auto_end": {"po_end_v": ((aj["po"].get("po") or {}).get("end_v")),
                         "hc_end_kx": ((aj["hc"].get("hc") or {}).get("end_kx"))},
