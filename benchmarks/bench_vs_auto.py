@@ -193,7 +193,9 @@ def phase_worker(argv: list) -> int:
     import collections
 
     t0 = time.perf_counter()
-    import jax  # noqa: F401  (timed: JAX's import)
+    import importlib
+
+    importlib.import_module("jax")  # timed: JAX's own import
     from jax import monitoring
 
     t1 = time.perf_counter()
