@@ -20,6 +20,7 @@ from .branch import Branch, SpecialPoint, load
 from .continuation import Settings
 from .curves import cycles, cycles_from_orbit, equilibria, fold_curve, hopf_curve, lpc_curve
 from .errors import ContinError, InputError, NumericalError
+from .export_cache import enable_cache
 from .orbits import Collocation, OrbitMethod, Shooting
 from .problem import Problem, builtin_problems, load_problem
 from .status import Status
@@ -28,7 +29,7 @@ from .workflows import analyze, hopf_type
 __all__ = [
     "Branch", "Collocation", "ContinError", "InputError", "NumericalError", "OrbitMethod", "Problem",
     "Settings", "Shooting", "SpecialPoint", "Status", "analyze", "builtin_problems", "cycles",
-    "cycles_from_orbit", "equilibria",
+    "cycles_from_orbit", "enable_cache", "equilibria",
     "fold_curve", "hopf_curve", "hopf_type", "lpc_curve", "load", "load_problem",
     "require_x64",
 ]

@@ -44,6 +44,26 @@ def enable(cache_dir: str) -> None:
     _state["dir"] = os.path.join(cache_dir, "exported")
 
 
+def default_cache_dir() -> str:
+    """``$CONTIN_CACHE_DIR``, else ``~/.cache/contin/jax`` (the CLI's)."""
+    return os.environ.get("CONTIN_CACHE_DIR") or os.path.join(
+        os.path.expanduser("~"), ".cache", "contin", "jax")
+
+
+def enable_cache(cache_dir: "str | None" = None) -> str:
+    """Keep compiled work across processes, as the CLI does: JAX's persistent compilation cache
+    and the exported traced programs, both in ``cache_dir`` (default: ``$CONTIN_CACHE_DIR``,
+    else ``~/.cache/contin/jax``). A notebook's or script's first ``contin.equilibria`` call then
+    loads instead of compiling. Returns the folder; raises ``OSError`` when it cannot be made.
+    """
+    d = os.path.abspath(os.path.expanduser(cache_dir or default_cache_dir()))
+    os.makedirs(d, exist_ok=True)
+    jax.config.update("jax_compilation_cache_dir", d)
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
+    enable(d)
+    return d
+
+
 def disable() -> None:
     _state["dir"] = None
 

@@ -127,3 +127,18 @@ def test_the_folder_digest_sees_every_byte(tmp_path):
     d0 = export_cache._tree_digest(str(tmp_path), None)
     (tmp_path / "table.npz").write_bytes(b"\x00\x02")
     assert export_cache._tree_digest(str(tmp_path), None) != d0
+
+
+def test_enable_cache_turns_on_both_caches(tmp_path, monkeypatch):
+    import jax
+
+    monkeypatch.setitem(export_cache._state, "dir", None)
+    before = jax.config.jax_compilation_cache_dir
+    try:
+        d = contin.enable_cache(str(tmp_path / "c"))
+        assert d == str(tmp_path / "c") and os.path.isdir(d)
+        assert jax.config.jax_compilation_cache_dir == d
+        assert export_cache.enabled()
+    finally:
+        jax.config.update("jax_compilation_cache_dir", before)
+        export_cache.disable()

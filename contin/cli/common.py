@@ -7,7 +7,6 @@ from __future__ import annotations
 import functools
 import json
 import math
-import os
 import sys
 from typing import List, Optional
 
@@ -72,18 +71,12 @@ def _err(msg: str) -> None:
 
 
 def _enable_cache() -> None:
-    """JAX's persistent compilation cache, so a repeated run starts fast."""
-    import jax
+    """JAX's persistent compilation cache and the exported traced programs, so a repeated run
+    starts fast (contin.export_cache.enable_cache)."""
+    from ..export_cache import enable_cache
 
-    d = os.environ.get("CONTIN_CACHE_DIR") or os.path.join(
-        os.path.expanduser("~"), ".cache", "contin", "jax")
     try:
-        os.makedirs(d, exist_ok=True)
-        jax.config.update("jax_compilation_cache_dir", d)
-        jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
-        from ..export_cache import enable
-
-        enable(d)
+        enable_cache()
     except Exception as e:  # the cache is an optimisation, never a reason to fail
         _err(f"warning: persistent compilation cache disabled ({e})")
 
