@@ -64,15 +64,18 @@ def _extremes(G, D, h):
     return jnp.stack([hi, lo], axis=1)
 
 
-def orbit_summary(f: Callable, g: Callable, n_steps: int, method: str = "rk4"):
+def orbit_summary(f: Callable, g: Callable, n_steps: int, method: str = "rk4",
+                  with_orbit: bool = False):
     """``(x0, T, args) -> (lo, hi, extremes)``: per-state minimum and maximum over the orbit and,
     per surface, ``[max_t g_j, min_t g_j]`` (``(k, 2)``), from one integration through the
-    surfaces with ``n_steps`` fixed steps."""
+    surfaces with ``n_steps`` fixed steps; ``with_orbit``: and the states themselves (one
+    compiled integration then serves both, the surface-stepping loop compiled once)."""
 
     def summary(x0, T, args):
         xs = trajectory(f, x0, T, args, n_steps, method, g)
         X = xs[:-1]
         G, D = jax.vmap(lambda x: jax.jvp(lambda z: g(z, args), (x,), (f(x, args),)))(X)
-        return xs.min(axis=0), xs.max(axis=0), _extremes(G, D, T / n_steps)
+        out = (xs.min(axis=0), xs.max(axis=0), _extremes(G, D, T / n_steps))
+        return (*out, xs) if with_orbit else out
 
     return summary

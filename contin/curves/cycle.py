@@ -195,10 +195,12 @@ class CycleCurve(Curve):
 
     # -- arguments ---------------------------------------------------------------------------
     def _set_ref(self, ref: dict):
-        """The residual's args: all parameters, the continued one's index, and the method's
-        description of the phase condition's reference orbit (``reference_args``)."""
-        self.args = {"p": jnp.asarray(self.pvec), "k": jnp.asarray(self.k, dtype=jnp.int32),
-                     **ref}
+        """The residual's args: all parameters, the continued one's index (device arrays made
+        once), and the method's description of the phase condition's reference orbit
+        (``reference_args``)."""
+        if getattr(self, "_fixed", None) is None:
+            self._fixed = {"p": jnp.asarray(self.pvec), "k": jnp.asarray(self.k, dtype=jnp.int32)}
+        self.args = {**self._fixed, **ref}
 
     def pvec_at(self, u) -> np.ndarray:
         p = self.pvec.copy()

@@ -152,23 +152,30 @@ def make_dense_corrector(f, n: int, m: int, n_steps: int, method: str, surfaces,
 
     def correct(u_pred, t, args, tol, max_iter):
         trace_counts[label] += 1
+        # one pass of the loop body after convergence evaluates F and F_u at the converged point
+        # (for the tangent): the large JVP code is written, and compiled, once
 
         def cond(state):
-            u, it, done, ok = state
-            return (~done) & ok & (it < max_iter)
+            u, it, done, ok, final, F, J = state
+            return (~final) & ok & ((it < max_iter) | done)
 
         def body(state):
-            u, it, done, ok = state
+            u, it, done, ok, _, _, _ = state
             F, J = vj(u, args)
             du = solve(J, t, jnp.concatenate([F, (t @ (u - u_pred))[None]]))
-            u_new = u - du
+            u_new = jnp.where(done, u, u - du)
             finite = jnp.all(jnp.isfinite(u_new))
             small = jnp.max(jnp.abs(du)) <= tol * (1.0 + jnp.max(jnp.abs(u_new)))
-            return u_new, it + 1, small & finite, finite
+            return (u_new, jnp.where(done, it, it + 1), done | (small & finite), finite, done,
+                    F, J)
 
-        u, it, done, ok = jax.lax.while_loop(
-            cond, body, (u_pred, jnp.asarray(0), jnp.asarray(False), jnp.asarray(True)))
-        F, J = vj(u, args)
+        size = u_pred.size
+        nan = jnp.asarray(jnp.nan, dtype=u_pred.dtype)
+        u, it, done, ok, final, F, J = jax.lax.while_loop(
+            cond, body, (u_pred, jnp.asarray(0), jnp.asarray(False), jnp.asarray(True),
+                         jnp.asarray(False), jnp.full((size - 1,), nan),
+                         jnp.full((size - 1, size), nan)))
+        done = done & final
         tau = solve(J, t, jnp.zeros_like(u).at[-1].set(1.0))
         tau = tau / jnp.linalg.norm(tau)
         tau = jnp.where(tau @ t < 0, -tau, tau)
@@ -355,8 +362,10 @@ class Shooting(OrbitMethod):
                 "orbit": jax.jit(lambda x0, T, pvec: trajectory(f, x0, T, pvec, steps, scheme, g)),
                 "Bu": bilinear(residual, f"cycles-Bu:{problem.name}"),
             }
-            if g is not None:
-                fns["summary"] = jax.jit(orbit_summary(f, g, steps, scheme))
+            if g is not None:   # the orbit and its summary from one compiled integration
+                both = jax.jit(orbit_summary(f, g, steps, scheme, with_orbit=True))
+                fns["summary"] = lambda x0, T, pvec: both(x0, T, pvec)[:3]
+                fns["orbit"] = lambda x0, T, pvec: both(x0, T, pvec)[3]
             return fns
 
         return problem.cached(key, build)
