@@ -132,6 +132,7 @@ def test_collocation_refuses_switching_surfaces_and_bad_options():
     assert contin.Collocation(ntst=10).doubled() == contin.Collocation(ntst=20)
 
 
+@pytest.mark.slow
 def test_lpc_curve_from_a_collocation_branch_finds_the_exact_cusp_of_cycles():
     """cusp_of_cycles: the folds of cycles (beta1, beta2) = (-2 s³, 3 s²), s = r² - 1, meet in a
     cusp of cycles at beta1 = beta2 = 0 (exact); the LPC curve runs on collocation's dense path."""
@@ -148,6 +149,7 @@ def test_lpc_curve_from_a_collocation_branch_finds_the_exact_cusp_of_cycles():
     np.testing.assert_allclose(curve.param_values[:, 0], -2 * s**3, atol=1e-8)
 
 
+@pytest.mark.slow
 def test_switching_at_rossler_pd_onto_the_doubled_collocation_orbit():
     """Collocation(linear="dense") packs the Jacobian, so a PD switches: the doubled orbit (twice
     the intervals) period-doubles again at the brute-force C_PD2 (tests/test_cycles.py)."""
