@@ -55,12 +55,16 @@ def enable_cache(cache_dir: "str | None" = None) -> str:
     and the exported traced programs, both in ``cache_dir`` (default: ``$CONTIN_CACHE_DIR``,
     else ``~/.cache/contin/jax``). A notebook's or script's first ``contin.equilibria`` call then
     loads instead of compiling. Returns the folder; raises ``OSError`` when it cannot be made.
+    ``CONTIN_EXPORT_CACHE=0`` in the environment keeps the exported programs off (every process
+    traces again; JAX's compilation cache stays on).
     """
     d = os.path.abspath(os.path.expanduser(cache_dir or default_cache_dir()))
     os.makedirs(d, exist_ok=True)
     jax.config.update("jax_compilation_cache_dir", d)
     jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
-    enable(d)
+    if os.environ.get("CONTIN_EXPORT_CACHE", "1").strip().lower() not in ("0", "no", "off",
+                                                                          "false"):
+        enable(d)
     return d
 
 

@@ -5,6 +5,9 @@ import os
 import pytest
 
 os.environ.setdefault("MPLBACKEND", "Agg")
+# in-process CLI tests would switch the exported programs on for the whole session, and tests
+# count traces; tests/test_export_cache.py turns them on where it tests them
+os.environ.setdefault("CONTIN_EXPORT_CACHE", "0")
 
 import contin  # noqa: E402
 

@@ -2,7 +2,10 @@
 gives the same numbers; a changed model, a user's file and a damaged entry never reuse a stale
 program."""
 
+import json
 import os
+import subprocess
+import sys
 import textwrap
 
 import numpy as np
@@ -135,6 +138,10 @@ def test_enable_cache_turns_on_both_caches(tmp_path, monkeypatch):
     monkeypatch.setitem(export_cache._state, "dir", None)
     before = jax.config.jax_compilation_cache_dir
     try:
+        monkeypatch.setenv("CONTIN_EXPORT_CACHE", "0")
+        contin.enable_cache(str(tmp_path / "c"))
+        assert not export_cache.enabled()            # the environment keeps exports off
+        monkeypatch.setenv("CONTIN_EXPORT_CACHE", "1")
         d = contin.enable_cache(str(tmp_path / "c"))
         assert d == str(tmp_path / "c") and os.path.isdir(d)
         assert jax.config.jax_compilation_cache_dir == d
@@ -142,3 +149,24 @@ def test_enable_cache_turns_on_both_caches(tmp_path, monkeypatch):
     finally:
         jax.config.update("jax_compilation_cache_dir", before)
         export_cache.disable()
+
+
+def test_the_cli_reads_its_exports_back_and_prints_the_same(tmp_path):
+    env = dict(os.environ, CONTIN_CACHE_DIR=str(tmp_path / "cache"), CONTIN_EXPORT_CACHE="1")
+    cmd = [sys.executable, "-m", "contin.cli", "eq", "hopf_normal_form", "--param", "mu",
+           "--stop", "1", "-q", "--json"]
+    runs = []
+    for i in range(2):
+        p = subprocess.run(cmd + ["-o", str(tmp_path / f"eq{i}.h5")], env=env, text=True,
+                           capture_output=True, timeout=300)
+        assert p.returncode == 0, p.stderr
+        js = json.loads(p.stdout.strip().splitlines()[-1])
+        js.pop("file")
+        runs.append(js)
+        if i == 0:
+            written = _entries(tmp_path / "cache" / "exported")
+            assert written
+    assert runs[0] == runs[1]
+    assert _entries(tmp_path / "cache" / "exported") == written   # read back, none added
+    h = [s for s in runs[1]["special_points"] if s["type"] == "H"][0]
+    assert h["data"]["l1"] == pytest.approx(-0.5, rel=1e-9)       # 2a/omega, analytic
