@@ -309,7 +309,8 @@ class Problem:
 #: ``Problem.cached`` keys whose compiled functions depend on nothing but the problem and the key
 #: (checked by reading each build): these may be exported across processes
 PERSISTENT_KEYS = frozenset({"equilibria", "hopf_curve", "fold_curve", "lpc_curve", "bt_refine",
-                             "cycle_section", "shooting", "hopf_start_dJ"})
+                             "cycle_section", "shooting", "collocation",
+                             "hopf_start_dJ"})
 
 
 def _problems_package():

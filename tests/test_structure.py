@@ -72,8 +72,11 @@ def test_no_model_name_is_tested_inside_contin():
 
 
 def test_importing_contin_loads_neither_matplotlib_nor_a_model():
+    """Nor scipy, lineax or h5py: together about 0.7 s of every command's start-up, for work
+    only some commands do."""
     code = ("import sys, contin, contin.cli; "
-            "bad = [m for m in sys.modules if m.startswith('matplotlib') "
+            "bad = [m for m in sys.modules if m.split('.')[0] in "
+            "('matplotlib', 'scipy', 'lineax', 'equinox', 'h5py', 'pydantic') "
             "or (m.startswith('contin.problems.') and m != 'contin.problems')]; "
             "print(bad); assert not bad, bad; "
             "import jax; assert jax.config.jax_enable_x64")

@@ -133,8 +133,8 @@ def po_cmd(
                                          "integrator), or collocation"),
     ntst: Optional[int] = typer.Option(None, "--ntst", min=2, help="collocation: mesh "
                                        "intervals (default 40)"),
-    ncol: Optional[int] = typer.Option(None, "--ncol", min=1, max=7, help="collocation: "
-                                       "Gauss points per interval (default 4)"),
+    ncol: Optional[int] = typer.Option(None, "--ncol", min=2, max=7, help="collocation: "
+                                       "Gauss points per interval, 2 to 7 (default 4)"),
     linear: Optional[str] = typer.Option(None, "--linear", help="dense, gmres or auto"),
     amplitude: Optional[float] = typer.Option(None, "--initial-amplitude", help="the first "
                                               "orbit's amplitude (max deviation from the Hopf "

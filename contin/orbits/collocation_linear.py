@@ -36,7 +36,6 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 import numpy as np
-import scipy.linalg
 
 from .collocation_mesh import collocation_matrices
 
@@ -206,6 +205,8 @@ class System:
 
 def pencil_multipliers(P, S) -> np.ndarray:
     """The eigenvalues of ``P v = μ (−S) v`` (QZ), largest modulus first."""
+    import scipy.linalg  # here, not at the top: 0.2-0.3 s of every command's import
+
     mu = scipy.linalg.eigvals(np.asarray(P), -np.asarray(S))
     return mu[np.argsort(-np.abs(mu), kind="stable")]
 
