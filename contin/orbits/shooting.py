@@ -13,7 +13,13 @@ The phase condition pins the orbit to the hyperplane through the previous orbit'
 ``x_ref`` orthogonal to the flow there; ``x_ref`` and ``f(x_ref)`` are traced arguments, updated
 after every accepted continuation step without recompiling. ``φ`` is the fixed-step flow map of
 :mod:`contin.integrate`, smooth in ``(x0, T, p)``, so Newton's method works on exact derivatives
-(dense Jacobian by ``jax.jacfwd`` for small systems, JVPs inside GMRES for large ones).
+(a dense Jacobian for small systems, JVPs inside GMRES for large ones).
+
+The dense path has its own corrector (:func:`make_dense_corrector`, the engine's call and packed
+output): the Jacobian's orbit columns are JVPs at a fixed parameter vector (no tangent for every
+parameter through every stage), the residual is their primal, the JVP code is written once in
+the compiled loop, and ``f(x0)`` and the orbit's extent come out of the same call, so that a
+cycle point costs one compiled call and no further integration (issue 14).
 """
 
 from __future__ import annotations
