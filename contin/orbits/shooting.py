@@ -198,6 +198,26 @@ def make_dense_corrector(f, n: int, m: int, n_steps: int, method: str, surfaces,
     return _Corrector(jax.jit(correct), m * n + 1, n)
 
 
+class _Shared:
+    """One compiled function (``jitted``) that several entries of ``fns`` read parts of."""
+
+    def __init__(self, jitted):
+        self.jitted = jitted
+
+    def __call__(self, *a):
+        return self.jitted(*a)
+
+
+class _Pick:
+    """Part ``part`` of what a :class:`_Shared` compiled function returns."""
+
+    def __init__(self, shared: _Shared, part):
+        self.shared, self.part = shared, part
+
+    def __call__(self, *a):
+        return self.shared.jitted(*a)[self.part]
+
+
 def orbit_flow(f, n: int, m: int, n_steps: int, method: str, surfaces=None):
     """``(x0, T, pvec) -> φ(x0, T)`` over the whole period with the segments' step counts."""
     seg_steps = max(1, n_steps // m)
@@ -369,9 +389,10 @@ class Shooting(OrbitMethod):
                 "Bu": bilinear(residual, f"cycles-Bu:{problem.name}"),
             }
             if g is not None:   # the orbit and its summary from one compiled integration
-                both = jax.jit(orbit_summary(f, g, steps, scheme, with_orbit=True))
-                fns["summary"] = lambda x0, T, pvec: both(x0, T, pvec)[:3]
-                fns["orbit"] = lambda x0, T, pvec: both(x0, T, pvec)[3]
+                both = _Shared(jax.jit(orbit_summary(f, g, steps, scheme, with_orbit=True)))
+                fns["orbit_summary"] = both
+                fns["summary"] = _Pick(both, slice(0, 3))
+                fns["orbit"] = _Pick(both, 3)
             return fns
 
         return problem.cached(key, build)
