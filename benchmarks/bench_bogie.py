@@ -25,6 +25,13 @@ between a special point and the reference point of the same type (and surface) n
 and ``missing``/``extra`` count the points without a partner within 1e-3.  The goal of the issue:
 wall <= 120 s, peak <= 1.5 GB, compile <= 30 s, the same H/LPC/GR points to 1e-6.
 
+How reproducible the points are: on b7616e1 itself, ``--ds-max 0.9`` instead of the default
+0.9012 (other points along the same branch) moves the LPC and saturation GR points by <= 1.2e-8,
+but the flange GR points by 4.8e-7 (flange_1) and 1.4e-6 (flange_2), and the BPC points by
+1.1e-5 and 2.8e-4: near grazing a flange the discrete flow map is not smooth (a surface crossed
+twice within one step counts as not crossed), so those points are defined only to about 1e-6
+(the flange_2 GR moves by 8e-6 with the rounding-level changes of issue 14's integrator).
+
 Timings are wall times on whatever JAX backend is active; on a small shared machine they move by
 tens of percent with the load (``load_avg`` is recorded).  Usage: ``python
 benchmarks/bench_bogie.py [--cold-only] [--workdir DIR] [--steps N]``.  Prints a table, then
