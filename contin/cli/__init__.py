@@ -53,5 +53,37 @@ def main(argv=None):
     sys.exit(rv if isinstance(rv, int) else 0)
 
 
+def console():
+    """The installed ``contin`` command: :func:`main`, then the exit without the interpreter's
+    teardown once the output is out. Tearing down JAX (its compiled programs, thread pools and
+    modules) takes 0.2-0.3 s after the result is printed, a sixth of a warm ``contin eq``.
+    Skipped (a normal exit) while other threads or a dask cluster still run."""
+    import os
+    import threading
+
+    try:
+        main()
+        code = 0
+    except SystemExit as e:
+        code = e.code
+    if not isinstance(code, int):
+        if code is not None:
+            print(code, file=sys.stderr)
+        code = 0 if code is None else 1
+    others = [t for t in threading.enumerate()
+              if t is not threading.main_thread() and t.is_alive() and not t.daemon]
+    if others or "distributed" in sys.modules:
+        sys.exit(code)
+    import logging
+
+    logging.shutdown()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):  # a closed pipe: nothing more can be said
+            pass
+    os._exit(code)
+
+
 if __name__ == "__main__":
-    main()
+    console()
