@@ -579,3 +579,19 @@ if __name__ == "__main__":  # regenerate the brute-force references C_PD1, C_PD2
         warnings.simplefilter("ignore")
         print("PD1", poincare_pd_reference(2.8, 2.86, returns=1, seed_c=2.5))
         print("PD2", poincare_pd_reference(3.8, 3.87, returns=2, seed_c=3.5))
+
+
+def test_switching_at_pd_keeps_the_orbit_method_of_the_branch():
+    """Without ``method=``, the doubled branch uses the parent branch's method, doubled
+    (Shooting(steps=600) -> 1200 steps), not the default Shooting(); the PD it starts from is
+    still the brute-force one."""
+    from contin.orbits import method_from_settings
+
+    eq = contin.equilibria("rossler", "c", stop=0.3)
+    po = contin.cycles(eq.special("H", 1), stop=3.0, method=contin.Shooting(steps=600))
+    pd = po.point("PD1")
+    assert pd.params["c"] == pytest.approx(C_PD1, rel=1e-6)
+    doubled = contin.cycles(pd, stop=3.0, settings=contin.Settings(max_steps=4))
+    m = method_from_settings(doubled.settings)
+    assert isinstance(m, contin.Shooting) and m.steps == 1200
+    assert doubled.period[0] == pytest.approx(2 * pd.data["period"], rel=1e-3)

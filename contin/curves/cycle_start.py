@@ -33,7 +33,7 @@ def _method(method, shooting) -> OrbitMethod:
         raise InputError("give the orbit method once: method=... (shooting= is its older name)")
     method = method if method is not None else shooting
     if method is None:
-        return Shooting()
+        return None  # cycles() picks: the branch's own method at PD/BPC, else Shooting()
     if not isinstance(method, OrbitMethod):
         raise InputError(f"method must be an orbit method such as contin.Shooting(...), not "
                          f"{type(method).__name__}")
@@ -133,8 +133,9 @@ def cycles(start: SpecialPoint, stop: float, settings=None, *, param: str | None
     stop : the parameter value where the branch ends.
     settings : continuation :class:`Settings`.
     param : the continued parameter (default: the one of the branch the point is on).
-    method : the orbit method, e.g. ``contin.Shooting(segments=4, steps=800)`` (default
-        ``Shooting()``); ``shooting=`` is its older name.
+    method : the orbit method, e.g. ``contin.Shooting(segments=4, steps=800)`` (default: at a
+        PD or BPC the method of the branch the point is on, doubled at PD; at H ``Shooting()``);
+        ``shooting=`` is its older name.
     store_orbits : keep the full trajectories of this many orbits along the branch (evenly
         spaced, special points included) in ``branch.orbits``.
     window : ``(lo, hi)``: the branch also ends where the parameter leaves this interval
@@ -172,6 +173,12 @@ def cycles(start: SpecialPoint, stop: float, settings=None, *, param: str | None
         raise InputError(f"{start.label} is not on an equilibrium branch")
     if start.type in ("PD", "BPC") and start.branch_kind != "cycles":
         raise InputError(f"{start.label} is not on a cycle branch")
+    if method is None:
+        # switching at PD or BPC keeps the orbit method (and its discretisation) of the branch
+        # the point was found on; from a Hopf point the default
+        branch = getattr(start, "_branch", None)
+        method = (method_from_settings(branch.settings)
+                  if start.type in ("PD", "BPC") and branch is not None else Shooting())
     problem = problem if problem is not None else start.resolved_problem()
     if problem is None:
         raise InputError(f"{start.label}: the problem it belongs to is unknown; pass problem=")
@@ -224,7 +231,8 @@ def _from_start(start, req, method, window, store_orbits, on_point, out, events)
                           "inside the window", RuntimeWarning, stacklevel=3)
     elif start.type == "PD":
         if curve.linear != "dense":
-            raise InputError("switching at PD needs the dense path (Shooting(linear='dense'))")
+            raise InputError("switching at PD needs the dense path (Shooting(linear='dense') "
+                             "or Collocation(linear='dense'))")
         pt = correct(u_old, np.eye(u_old.size)[-1], 0.0)
         if pt is None:
             raise NumericalError(f"Newton's method did not converge at {start.label}")
@@ -252,7 +260,8 @@ def _from_start(start, req, method, window, store_orbits, on_point, out, events)
         ignore = ("PD",)
     else:  # BPC
         if curve.linear != "dense":
-            raise InputError("switching at BPC needs the dense path (Shooting(linear='dense'))")
+            raise InputError("switching at BPC needs the dense path (Shooting(linear='dense') "
+                             "or Collocation(linear='dense'))")
         t_old = start.tangent if start.tangent is not None and start.tangent.size == u_old.size \
             else None
         first = cont.branch_switch(curve.fns["Bu"], curve.args, correct, u_old, t_old, start.label)
@@ -295,7 +304,7 @@ def cycles_from_orbit(problem, x0, period: float, param: str, stop: float, setti
     """
     require_x64()
     events = check_events(events)
-    method = _method(method, None)
+    method = _method(method, None) or Shooting()
     if store_orbits < 0:
         raise InputError(f"store_orbits must be >= 0, got {store_orbits}")
     req = checked_request(problem, param, stop, params=params, settings=settings)
