@@ -145,16 +145,18 @@ def problem_key(problem) -> "str | None":
                        list(problem.state_names)], sort_keys=True, default=str)
 
 
-def _signature(args) -> str:
-    leaves, tree = jax.tree_util.tree_flatten(args)
-    sig = [str(tree)]
-    for leaf in leaves:
-        if isinstance(leaf, (bool, int, float, complex)):
-            sig.append(type(leaf).__name__)
-        else:
-            sig.append(f"{np.shape(leaf)}:{getattr(leaf, 'dtype', type(leaf).__name__)}:"
-                       f"{getattr(getattr(leaf, 'aval', None), 'weak_type', False)}")
-    return "|".join(sig)
+def _signature(leaves, tree) -> tuple:
+    """The arguments' tree, types, shapes, dtypes and weak types: what a traced program is
+    specialised on (cheap: computed at every call; the disk key is its text, made once)."""
+    return tree, tuple((type(leaf), getattr(leaf, "shape", None), getattr(leaf, "dtype", None),
+                        getattr(getattr(leaf, "aval", None), "weak_type", False))
+                       for leaf in leaves)
+
+
+def _signature_text(sig: tuple) -> str:
+    tree, leaves = sig
+    return "|".join([str(tree)] + [f"{t.__name__}:{shape}:{dtype}:{weak}"
+                                   for t, shape, dtype, weak in leaves])
 
 
 class Persistent:
@@ -170,12 +172,13 @@ class Persistent:
         return getattr(self._jitted, name)
 
     def __call__(self, *args):
-        if any(isinstance(leaf, jax.core.Tracer) for leaf in jax.tree_util.tree_leaves(args)):
+        leaves, tree = jax.tree_util.tree_flatten(args)
+        if any(isinstance(leaf, jax.core.Tracer) for leaf in leaves):
             return self._jitted(*args)  # called inside another traced function
-        sig = _signature(args)
+        sig = _signature(leaves, tree)
         call = self._calls.get(sig)
         if call is None:
-            call = self._calls[sig] = self._load_or_export(sig, args)
+            call = self._calls[sig] = self._load_or_export(_signature_text(sig), args)
         return call(*args)
 
     def _load_or_export(self, sig: str, args):
