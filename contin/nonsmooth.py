@@ -22,7 +22,7 @@ import jax.numpy as jnp
 from .integrate import trajectory
 
 
-def _hermite_max(ga, da, gb, db, h):
+def hermite_max(ga, da, gb, db, h):
     """Maximum over ``[0, h]`` of the cubic with values ``ga, gb`` and slopes ``da, db``."""
     A = 6 * ga + 3 * h * da - 6 * gb + 3 * h * db    # p'(θ) = A θ² + B θ + C  (θ = t/h)
     B = -6 * ga - 4 * h * da + 6 * gb - 2 * h * db
@@ -55,8 +55,8 @@ def _extremes(G, D, h):
         vals, ders = sign * gcol, sign * dcol
         i = jnp.argmax(vals)
         im, ip = (i - 1) % N, (i + 1) % N
-        left = _hermite_max(vals[im], ders[im], vals[i], ders[i], h)
-        right = _hermite_max(vals[i], ders[i], vals[ip], ders[ip], h)
+        left = hermite_max(vals[im], ders[im], vals[i], ders[i], h)
+        right = hermite_max(vals[i], ders[i], vals[ip], ders[ip], h)
         return sign * jnp.maximum(left, right)
 
     hi = jax.vmap(lambda gc, dc: one(gc, dc, 1.0), in_axes=1)(G, D)

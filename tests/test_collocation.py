@@ -120,11 +120,8 @@ def test_cli_po_method_collocation(hopf_eq, tmp_path):
     assert r.exit_code == 2 and "--ntst" in r.stderr
 
 
-def test_collocation_refuses_switching_surfaces_and_bad_options():
-    problem = contin.load_problem("hopf_deadband")
-    assert problem.surfaces
-    with pytest.raises(contin.InputError, match="switching surfaces.*Shooting"):
-        contin.Collocation().compiled(problem, "dense")
+def test_collocation_refuses_bad_options():
+    # (switching surfaces are handled: tests/test_collocation_surfaces.py)
     with pytest.raises(contin.InputError, match="ntst"):
         contin.Collocation(ntst=1)
     with pytest.raises(contin.InputError, match="ncol"):

@@ -19,34 +19,46 @@ from contin.orbits import collocation_linear as lin
 T1_57, MU1_57 = 5.88108845586, -2.403953527
 
 
-def _random_system(ntst=5, ncol=3):
+def _surfaces(x, p):
+    """Two smooth surface functions (the Jacobian test needs no real switching)."""
+    return jnp.array([x[0] - 1e-3 * jnp.cos(x[2]), x[1] ** 2 + x[3] - 1e-4])
+
+
+def _random_system(ntst=5, ncol=3, crossings=()):
     prob = contin.load_problem("aki_wheelset")
     n, N = prob.n, ntst * ncol
     rng = np.random.default_rng(1)
     mesh = tuple(np.sort(np.r_[0.0, rng.uniform(0.05, 0.95, ntst - 1), 1.0]))
     method = contin.Collocation(ntst=ntst, ncol=ncol, mesh=mesh)
-    system = lin.System(prob.f, n, ntst, ncol)
-    u = jnp.asarray(np.r_[0.01 * rng.normal(size=N * n), 0.05, 150.0])
+    system = lin.System(prob.f, n, ntst, ncol, g=_surfaces, crossings=crossings)
+    c = len(crossings)
+    sig = np.sort(rng.uniform(0.1, 0.9, max(c - 1, 0)))
+    u = jnp.asarray(np.r_[0.01 * rng.normal(size=N * n), 0.05, sig, 150.0])
     pvec = prob.param_vector()
-    ref = method.reference_args(None, np.asarray(u[:-1]) + 0.01 * rng.normal(size=N * n + 1),
-                                pvec, n)
+    ref = method.reference_args(None, np.asarray(u[:N * n + 1])
+                                + 0.01 * rng.normal(size=N * n + 1), pvec, n)
     args = {"p": jnp.asarray(pvec), "k": jnp.asarray(prob.param_names.index("v")), **ref}
     return system, u, args, rng
 
 
-def test_blocks_are_the_jacobian_and_condensation_solves_the_bordered_system():
-    system, u, args, rng = _random_system()
+@pytest.mark.parametrize("crossings", [(), ((0, 0),), ((0, 0), (2, 1), (3, 0))])
+def test_blocks_are_the_jacobian_and_condensation_solves_the_bordered_system(crossings):
+    """Also with switching-surface crossings: the pieces' ends are unknowns (dense columns) and
+    the crossing rows replace the phase condition."""
+    system, u, args, rng = _random_system(crossings=crossings)
     J_ref = np.asarray(jax.jacfwd(system.residual)(u, args))
     F, K, G, phase, grad = system.blocks(u, args)
     J = np.asarray(system.dense_jacobian(K, G, grad))
     assert np.max(np.abs(J - J_ref)) <= 1e-12 * np.max(np.abs(J_ref))
     R = np.asarray(system.residual(u, args))
-    np.testing.assert_allclose(R, np.append(np.asarray(F).ravel(), float(phase)), rtol=0,
+    np.testing.assert_allclose(R, np.append(np.asarray(F).ravel(), np.asarray(phase)), rtol=0,
                                atol=1e-12 * np.max(np.abs(R)))
     t = rng.normal(size=u.size)
     g = rng.normal(size=u.size)
+    d = system.d
+    assert J.shape == (u.size - 1, u.size) and grad.shape == (d - 1, u.size)
     x = np.asarray(system.solve(K, G, jnp.vstack([grad, jnp.asarray(t)]),
-                                jnp.asarray(g[:-2]).reshape(F.shape), jnp.asarray(g[-2:])))
+                                jnp.asarray(g[:-d]).reshape(F.shape), jnp.asarray(g[-d:])))
     x_ref = np.linalg.solve(np.vstack([J_ref, t]), g)
     np.testing.assert_allclose(x, x_ref, rtol=0, atol=1e-9 * np.max(np.abs(x_ref)))
 

@@ -52,9 +52,7 @@ class CycleView:
     def _trajectory(self):
         if self._orbit is None:
             c, u = self._curve, self._pt.u
-            x0 = c.method.start_point(u[:-1], c.n)
-            self._orbit = np.asarray(c.fns["orbit"](jnp.asarray(x0), self.T,
-                                                    jnp.asarray(c.pvec_at(u))))
+            self._orbit = c.method.trajectory(c.fns, u[:-1], c.pvec_at(u), c.n)
         return self._orbit
 
     @property
@@ -149,6 +147,7 @@ class CycleCurve(Curve):
         self.fns = method.compiled(problem, self.linear)
         self.pvec = problem.param_vector()
         self.period0 = float(period0)
+        self.pending = None    # (method, origin): the layout the next run of the branch needs
         self.events = events or {}
         self._bp = BorderedDeterminant()
         self.ptp_max = 0.0   # the largest orbit so far (peak-to-peak): a branch that shrinks
@@ -224,7 +223,10 @@ class CycleCurve(Curve):
         extremes = None
         known = getattr(self.method, "extras", None)
         known = known(self.fns, y, pvec) if known is not None else None
-        if "summary" in self.fns:  # one integration through the surfaces: extent and extremes
+        own = self.method.summary(self.fns, y, pvec, n)
+        if own is not None:       # from the orbit's own unknowns (collocation)
+            lohi, extremes = own
+        elif "summary" in self.fns:  # one integration through the surfaces: extent and extremes
             lo, hi, extremes = self.fns["summary"](jnp.asarray(x0), T, jnp.asarray(pvec))
             lohi, extremes = np.stack([np.asarray(lo), np.asarray(hi)]), np.asarray(extremes)
         elif known is not None:   # computed by the corrector in the same compiled call
@@ -241,6 +243,11 @@ class CycleCurve(Curve):
         if extremes is not None:
             info["extremes"] = extremes
         return info
+
+    def relayout(self, pt: Point):
+        """``(method, origin)`` when the orbit at ``pt`` needs another layout of the method's
+        unknowns (:meth:`OrbitMethod.relaid`), else None."""
+        return self.method.relaid(self.problem, self.fns, pt.u[:-1], self.pvec_at(pt.u), self.n)
 
     def check(self, pt: Point):
         T = pt.info["period"]
@@ -279,6 +286,10 @@ class CycleCurve(Curve):
             return (Status.NEWTON_FAILED, f"the trivial Floquet multiplier is "
                     f"{pt.info['trivial_error']:.2e} away from 1: the discretisation is too "
                     f"coarse ({self.method.refine_hint})")
+        nxt = self.relayout(pt)
+        if nxt is not None:
+            self.pending = nxt
+            return (Status.COMPLETED, "the orbit's crossings of the switching surfaces changed")
         return None
 
     def _data(self, pt: Point) -> dict:
@@ -441,11 +452,9 @@ def build_branch(points, hits, status, message, reason, stats, curve: CycleCurve
     if store_orbits and len(points):
         idx = sorted(set(np.linspace(0, len(points) - 1, store_orbits).round().astype(int).tolist())
                      | {sp.index for sp in sps})
-        orbit = curve.fns["orbit"]
         arrays["orbit_index"] = np.array(idx, dtype=np.int64)
-        arrays["orbits"] = np.array([np.asarray(orbit(jnp.asarray(starts[i]), float(periods[i]),
-                                                      jnp.asarray(curve.pvec_at(U[i]))))
-                                     for i in idx])
+        arrays["orbits"] = np.array([method.trajectory(curve.fns, U[i, :-1], curve.pvec_at(U[i]),
+                                                       n) for i in idx])
     settings_d = dict(settings.__dict__)
     settings_d.update(method.to_settings())
     settings_d["linear"] = curve.linear

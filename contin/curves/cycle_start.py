@@ -7,6 +7,7 @@ first point of a :class:`~contin.curves.cycle.CycleCurve`; :func:`_follow` runs 
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import math
 import warnings
 
@@ -362,34 +363,75 @@ def cycles_from_orbit(problem, x0, period: float, param: str, stop: float, setti
 def _follow(curve, first, correct, stop, window, ignore, reason, settings, start_info,
             store_orbits, on_point, out, old: Branch | None = None) -> Branch:
     """Run the engine from ``first``: checkpoints to ``out``'s partial file, the branch built
-    (joined to ``old`` when resuming), the window recorded for a resume."""
+    (joined to ``old`` when resuming), the window recorded for a resume. Where the orbit method
+    needs a new layout of its unknowns (collocation on switching surfaces, after a GR point:
+    :meth:`OrbitMethod.relaid`) the run ends there and the branch goes on from the same orbit on
+    the new layout, the parts joined into one branch."""
     problem, param = curve.problem, curve.param_name
     window, bounds = problem.param_window(param, tuple(window))
+    nxt = curve.relayout(first)
+    if nxt is not None:     # the first orbit already crosses surfaces its layout does not hold
+        curve, correct, first = _relaid(curve, first, nxt, settings, ignore)
+    branch = old
+    while True:
+        def built(pts, hits, status, message, stats, orbits, curve=curve):
+            b = build_branch(pts, hits, status, message, reason, stats, curve, orbits,
+                             settings=settings, start_info=start_info)
+            b.settings["window"] = list(window)
+            return b
 
-    def built(pts, hits, status, message, stats, orbits):
-        b = build_branch(pts, hits, status, message, reason, stats, curve, orbits,
-                         settings=settings, start_info=start_info)
-        b.settings["window"] = list(window)
-        return b
-
-    on_pt, on_hit = recorder(out, old, lambda pts, hits: built(
-        pts, hits, "interrupted", "partial branch (still running)", {}, 0), on_point)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)
-        result = cont.run(curve, first, correct, settings, stop, window, ignore_at_start=ignore,
-                          on_point=on_pt, on_hit=on_hit,
-                          first_ds=float(old.step_size[-1]) if old is not None else None,
-                          bounds=bounds)
-    branch = built(result.points, result.hits, result.status, result.message, result.stats,
-                   store_orbits)
-    if old is not None:
-        branch = joined(old, branch)
+        on_pt, on_hit = recorder(out, branch, lambda pts, hits, built=built: built(
+            pts, hits, "interrupted", "partial branch (still running)", {}, 0), on_point)
+        left = settings.max_steps - (len(branch) - 1 if branch is not None else 0)
+        run_settings = dataclasses.replace(settings, max_steps=max(left, 2))
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            result = cont.run(curve, first, correct, run_settings, stop, window,
+                              ignore_at_start=ignore, on_point=on_pt, on_hit=on_hit,
+                              first_ds=float(branch.step_size[-1]) if branch is not None
+                              else None, bounds=bounds)
+        part = built(result.points, result.hits, result.status, result.message, result.stats,
+                     store_orbits)
+        branch = part if branch is None else joined(branch, part)
+        if curve.pending is None:
+            break
+        nxt = curve.pending
+        curve, correct, first = _relaid(curve, result.points[-1], nxt, settings, ())
+        ignore = ()
     worst = float(np.max(branch.trivial_error))
     if worst > 1e-5:
         warnings.warn(f"the trivial Floquet multiplier is up to {worst:.2e} away from 1 on this "
                       f"branch: the multipliers are inaccurate ({curve.method.refine_hint})",
                       RuntimeWarning, stacklevel=4)
     return branch
+
+
+def _relaid(curve, pt, nxt, settings, ignore):
+    """The cycle curve on the new layout ``nxt = (method, origin)``, its corrector, and the
+    orbit ``pt`` carried onto it and re-converged (tangent by central differences of the map,
+    oriented as the old one)."""
+    method, origin = nxt
+    old = curve.method
+    n = curve.n
+    pvec = curve.pvec_at(pt.u)
+    carry = lambda u: method.carried(old, u, origin, curve.fns, pvec, n)
+    u_new = carry(pt.u)
+    eps = 1e-6
+    t_new = (carry(pt.u + eps * pt.t) - carry(pt.u - eps * pt.t)) / (2 * eps)
+    t_new /= np.linalg.norm(t_new)
+    new = CycleCurve(curve.problem, curve.k, method, method.start_point(u_new[:-1], n),
+                     curve.period0, curve.events, y_ref=u_new[:-1])
+    new.ptp_max, new._collapse = curve.ptp_max, curve._collapse
+    correct = cont.Corrector(new.fns["correct"], new, settings)
+    first = correct(u_new, t_new, 0.0)
+    if first is None:
+        raise NumericalError(
+            f"collocation: Newton's method did not converge on the new layout of the mesh at "
+            f"{curve.param_name}={pt.u[-1]:.10g}, where the orbit's crossings of the switching "
+            f"surfaces changed; try more intervals ({old.refine_hint}) or Shooting")
+    first.info = new.describe(first)
+    new.accept(first)
+    return new, correct, first
 
 
 def _resume_cycles(resume, stop, settings, *, problem, store_orbits, on_point, output,
@@ -421,10 +463,14 @@ def _resume_cycles(resume, stop, settings, *, problem, store_orbits, on_point, o
                   if k in ("omega", "transversality", "epsilon", "parameter_shift")}
     with (RunOutput(output, checkpoint_seconds, resuming=True) if output
           else contextlib.nullcontext()) as out:
+        # the last orbit's unknowns (a branch whose layout changed holds rows padded with NaN)
+        m = method.size(problem.n) + 1
+        u_last = np.asarray(old.u[-1], float)[:m]
+        t_last = np.asarray(old.tangent[-1], float)[:m]
         curve = CycleCurve(problem, req.k, method, np.asarray(old.x[-1], float),
-                           float(old.period[0]), events, y_ref=np.asarray(old.u[-1], float)[:-1])
+                           float(old.period[0]), events, y_ref=u_last[:-1])
         correct = cont.Corrector(curve.fns["correct"], curve, settings)
-        first = correct(np.asarray(old.u[-1], float), np.asarray(old.tangent[-1], float), 0.0)
+        first = correct(u_last, t_last, 0.0)
         if first is None:
             raise NumericalError("cannot resume: Newton's method does not converge on the last "
                                  "orbit of the saved branch")

@@ -101,6 +101,26 @@ class OrbitMethod(abc.ABC):
     def doubled(self) -> "OrbitMethod":
         """The method for orbits of twice the period (switching at a period doubling)."""
 
+    # -- the orbit itself (defaults: the flow from the start point) -------------------------------
+    def summary(self, fns: dict, y: np.ndarray, pvec, n: int):
+        """``(lohi, extremes)`` of the orbit ``y`` computed from its own unknowns (per-state min
+        and max ``(2, n)``, per surface ``[max g, min g]`` or None), or None: the cycle curve
+        then integrates the flow from the start point (``summary``/``extent`` of ``fns``)."""
+        return None
+
+    def trajectory(self, fns: dict, y: np.ndarray, pvec, n: int) -> np.ndarray:
+        """The orbit over one period, ``(steps + 1, n)`` (default: the flow from its start)."""
+        import jax.numpy as jnp
+
+        return np.asarray(fns["orbit"](jnp.asarray(self.start_point(y, n)),
+                                       self.period(y, n), jnp.asarray(pvec)))
+
+    def relaid(self, problem, fns: dict, y: np.ndarray, pvec, n: int):
+        """``(method, origin)`` when the orbit ``y`` needs another layout of the unknowns (a
+        collocation mesh whose pieces end at switching-surface crossings), else None; the
+        branch then goes on with ``method`` from ``method.carried(self, u, origin, ...)``."""
+        return None
+
     # -- options in files -----------------------------------------------------------------------
     prefix: str = ""
 

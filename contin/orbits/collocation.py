@@ -30,7 +30,13 @@ path: no BPC test); ``"auto"``: dense up to ``dense_max`` unknowns.
 interface), so they integrate the flow from ``x0`` with fixed RK4 steps (``5 N`` per period by
 default, ``flow_steps``), as does :meth:`Collocation.unknowns` (sampling an orbit onto the nodes).
 
-Not yet: switching surfaces (refused: use :class:`~contin.Shooting`), re-meshing at checkpoints.
+Switching surfaces (:mod:`.collocation_surfaces`): the crossings are mesh points with unknown
+positions and ``g = 0`` as equations; the layout changes only where an orbit begins or ceases to
+cross a surface (after a GR point), the branch then going on from the same orbit on the new
+layout. ``extent`` and the GR test functions are those of the collocation orbit itself
+(:meth:`Collocation.summary`).
+
+Not yet: re-meshing at checkpoints.
 """
 
 from __future__ import annotations
@@ -47,6 +53,7 @@ import numpy as np
 from ..errors import InputError, NumericalError
 from ..integrate import trajectory
 from . import collocation_linear as lin
+from . import collocation_surfaces as cs
 from . import collocation_mesh as cm
 from .base import OrbitMethod
 
@@ -70,6 +77,10 @@ class Collocation(OrbitMethod):
         degree; the error at the mesh points is ``O(h^{2 ncol})`` (superconvergence).
     mesh : the ``ntst + 1`` mesh points from 0 to 1 (None: uniform); :meth:`adapted` gives a
         method whose mesh equidistributes the error of a given orbit.
+    crossings : on a problem with switching surfaces, ``((mesh index, surface index), ...)``:
+        the mesh points where the orbit crosses a surface (the first at index 0, ``s = 0``);
+        chosen by contin from the orbit where a branch starts and after each grazing point
+        (:mod:`.collocation_surfaces`); None or () for none.
     flow_steps : RK4 steps per period for ``orbit``/``extent``/``unknowns`` (integrating the
         flow from ``x0``); 0: ``5 N``; rounded up to a multiple of ``N``.
     linear : ``"auto"``, ``"dense"`` (the full Jacobian is packed: BPC test, PD/BPC switching)
@@ -77,13 +88,17 @@ class Collocation(OrbitMethod):
     dense_max : ``"auto"`` is dense up to this many unknowns.
     initial_amplitude, hopf_shift, max_period : as for :class:`~contin.Shooting`.
 
-    Problems with switching surfaces are refused (use Shooting).
+    On a problem with switching surfaces the mesh follows the crossings: each crossing is a
+    mesh point whose position is an unknown, with ``g = 0`` there as an equation, the number of
+    crossings fixed along a run; where an orbit begins or ceases to cross a surface (after a GR
+    point) the branch goes on with a new layout (:mod:`.collocation_surfaces`).
     """
 
     ntst: int = 40
     ncol: int = 4
     flow_steps: int = 0
     mesh: "tuple | None" = None
+    crossings: "tuple | None" = None
     linear: str = "auto"
     dense_max: int = 240
     initial_amplitude: float | None = None
@@ -109,6 +124,7 @@ class Collocation(OrbitMethod):
             raise InputError("Collocation: initial_amplitude must be a positive number, got "
                              f"{self.initial_amplitude}")
         object.__setattr__(self, "mesh", cm.checked_mesh(self.mesh, int(self.ntst)))
+        object.__setattr__(self, "crossings", _checked_crossings(self.crossings, int(self.ntst)))
 
     # -- layout -------------------------------------------------------------------------------
     @property
@@ -133,8 +149,38 @@ class Collocation(OrbitMethod):
         """``√w_k`` of the nodes: ``z_k = √w_k x_k``."""
         return np.sqrt(cm.node_weights(self.tau, int(self.ncol)))
 
+    @property
+    def n_sigma(self) -> int:
+        """How many crossing positions are unknowns (all but the first, at ``s = 0``)."""
+        return max(len(self.crossings or ()) - 1, 0)
+
     def size(self, n: int) -> int:
-        return self.nodes * n + 1
+        return self.nodes * n + 1 + self.n_sigma
+
+    def sigma_of(self, y, n: int) -> np.ndarray:
+        """The crossing positions ``σ_2..σ_c`` held in ``y`` (in ``s``)."""
+        i = self.nodes * n + 1
+        return np.asarray(y[i:i + self.n_sigma], float)
+
+    def actual_tau(self, y, n: int) -> np.ndarray:
+        """The mesh of the orbit ``y``: the reference mesh, each piece between two crossings
+        mapped onto the crossings' positions."""
+        return self.mapped_tau(self.sigma_of(y, n))
+
+    def mapped_tau(self, sigma) -> np.ndarray:
+        """The reference mesh with its pieces mapped onto the crossing positions ``sigma``
+        (``σ_2..σ_c``)."""
+        if not self.n_sigma:
+            return self.tau
+        b = [q[0] for q in self.crossings] + [int(self.ntst)]
+        sig = np.concatenate([[0.0], np.asarray(sigma, float), [1.0]])
+        out = self.tau.copy()
+        for q in range(len(b) - 1):
+            lo, hi = self.tau[b[q]], self.tau[b[q + 1]]
+            seg = slice(b[q], b[q + 1] + 1)
+            out[seg] = sig[q] + (self.tau[seg] - lo) * (sig[q + 1] - sig[q]) / (hi - lo)
+        out[0], out[-1] = 0.0, 1.0
+        return out
 
     def period(self, y, n: int) -> float:
         return float(y[self.nodes * n])
@@ -143,10 +189,13 @@ class Collocation(OrbitMethod):
         """The node values ``x_k`` (``(N, n)``) of the unknowns ``y``."""
         return np.asarray(y[: self.nodes * n], float).reshape(self.nodes, n) / self.scale[:, None]
 
-    def packed(self, X, period: float) -> np.ndarray:
-        """``y`` of the node values ``X`` (``(N, n)``) and the period."""
+    def packed(self, X, period: float, sigma=None) -> np.ndarray:
+        """``y`` of the node values ``X`` (``(N, n)``), the period and the crossing positions
+        (default: the reference mesh's)."""
+        if sigma is None:
+            sigma = [self.tau[q[0]] for q in (self.crossings or ())[1:]]
         return np.concatenate([(np.asarray(X, float) * self.scale[:, None]).ravel(),
-                               [float(period)]])
+                               [float(period)], np.asarray(sigma, float).ravel()])
 
     def start_point(self, y, n: int) -> np.ndarray:
         return np.asarray(y[:n], float) / self.scale[0]
@@ -161,7 +210,7 @@ class Collocation(OrbitMethod):
         s = cm.node_positions(self.tau, self.ncol)
         D = (np.asarray(q)[None, :] * np.exp(2j * math.pi * s)[:, None]).real
         X = np.asarray(x_star)[None, :] + 2 * eps * D
-        return self.packed(X, period), self.packed(D, 0.0)
+        return self.packed(X, period), self.packed(D, 0.0, np.zeros(self.n_sigma))
 
     def push(self, w, n):
         """The switch onto the period-doubled orbit (``self`` is the doubled method): ``+w`` at
@@ -170,7 +219,8 @@ class Collocation(OrbitMethod):
         direction is orthogonal to every orbit traversed twice, so Newton's method cannot fall
         back onto the single orbit. (Not the eigenvector propagated around the orbit.)"""
         sign = np.where(cm.node_positions(self.tau, self.ncol) < 0.5, 1.0, -1.0)
-        return self.packed(sign[:, None] * np.asarray(w, float)[None, :], 0.0)
+        return self.packed(sign[:, None] * np.asarray(w, float)[None, :], 0.0,
+                           np.zeros(self.n_sigma))
 
     def linear_for(self, unknowns: int) -> str:
         if self.linear == "auto":
@@ -180,8 +230,10 @@ class Collocation(OrbitMethod):
     def doubled(self) -> "Collocation":
         mesh = None if self.mesh is None else tuple(np.concatenate(
             [self.tau / 2, 0.5 + self.tau[1:] / 2]))
+        crossings = None if not self.crossings else tuple(
+            self.crossings + tuple((b + int(self.ntst), j) for b, j in self.crossings))
         return dataclasses.replace(self, ntst=2 * self.ntst, flow_steps=2 * self.flow_steps,
-                                   mesh=mesh)
+                                   mesh=mesh, crossings=crossings)
 
     # -- the adaptive mesh -----------------------------------------------------------------------
     def corrected(self, problem, x0, period: float, params: dict | None = None,
@@ -258,27 +310,34 @@ class Collocation(OrbitMethod):
     # -- compiled functions ----------------------------------------------------------------------
     def compiled(self, problem, linear: str) -> dict:
         from ..normal_forms import bilinear
+        from ..nonsmooth import hermite_max
 
-        if problem.g_or_none is not None:
-            raise InputError("collocation does not handle switching surfaces yet; use Shooting "
-                             "(method=contin.Shooting(...), CLI --method rk4)")
+        g = problem.g_or_none
+        if self.crossings and g is None:
+            raise InputError("Collocation: crossings= needs a problem with switching surfaces")
+        if self.crossings and max(j for _, j in self.crossings) >= len(problem.surface_names):
+            raise InputError("Collocation: a crossing names a surface the problem does not have")
         dense = linear == "dense"
-        key = (self.name, self.ntst, self.ncol, self.steps, "dense" if dense else "condensed")
+        key = (self.name, self.ntst, self.ncol, self.steps, "dense" if dense else "condensed",
+               self.crossings or ())
 
         def build():
-            f, n, steps = problem.f, problem.n, self.steps
-            system = lin.System(f, n, self.ntst, self.ncol)
-            label = (f"cycles-correct:{problem.name}:colloc{self.ntst}x{self.ncol}:"
-                     f"{'dense' if dense else 'condensed'}")
+            f, n, steps, ntst, ncol = problem.f, problem.n, self.steps, self.ntst, self.ncol
+            system = lin.System(f, n, ntst, ncol, g, self.crossings or ())
+            label = (f"cycles-correct:{problem.name}:colloc{ntst}x{ncol}:"
+                     f"{'dense' if dense else 'condensed'}:c{len(self.crossings or ())}")
+            Q = 2 * ncol
+            Ls, Ds = (jnp.asarray(a) for a in cm._lagrange(np.linspace(0.0, 1.0, ncol + 1),
+                                                            np.linspace(0.0, 1.0, Q + 1)))
 
             def extent(x0, T, pvec):
-                xs = trajectory(f, x0, T, pvec, steps, "rk4")
+                xs = trajectory(f, x0, T, pvec, steps, "rk4", g)
                 return jnp.stack([xs.min(axis=0), xs.max(axis=0)])
 
             def sample(x0, T, pvec, s):
                 """The RK4 orbit (``steps`` uniform steps) at the nodes ``s``, by cubic Hermite
                 interpolation between the steps."""
-                xs = trajectory(f, x0, T, pvec, steps, "rk4")
+                xs = trajectory(f, x0, T, pvec, steps, "rk4", g)
                 fs = jax.vmap(lambda x: f(x, pvec))(xs)
                 i = jnp.clip(jnp.floor(s * steps).astype(int), 0, steps - 1)
                 th = (s * steps - i)[:, None]
@@ -288,22 +347,142 @@ class Collocation(OrbitMethod):
                 return (h00 * xs[i] + h10 * dt * fs[i] + h01 * xs[i + 1]
                         + h11 * dt * fs[i + 1])
 
-            return {
+            def polynomial(y, pvec, mesh):
+                """The orbit at ``Q + 1`` points of each interval and its ``s``-derivative."""
+                u = jnp.append(y, pvec[0])
+                h, sq = system.geometry(mesh, u)
+                Xi = system.nodes(u, sq)
+                return (jnp.einsum("qi,jin->jqn", Ls, Xi),
+                        jnp.einsum("qi,jin->jqn", Ds, Xi) / h[:, None, None], h / Q)
+
+            def highest(v, dv, hs):
+                """The largest value of each column of ``v`` (``(ntst, Q + 1, k)``), cubic
+                Hermite between the points (slopes ``dv``, widths ``hs`` per interval)."""
+                hh = jnp.broadcast_to(hs[:, None], v[:, :-1, 0].shape).ravel()
+
+                def one(a, da):
+                    return jnp.max(jax.vmap(hermite_max)(a[:, :-1].ravel(), da[:, :-1].ravel(),
+                                                         a[:, 1:].ravel(), da[:, 1:].ravel(), hh))
+
+                return jax.vmap(one, in_axes=(2, 2))(v, dv)
+
+            def poly_summary(y, pvec, mesh):
+                """Per-state minimum and maximum of the collocation orbit and, per surface,
+                ``[max g_j, min g_j]`` (``(k, 2)``), between the points by cubic Hermite."""
+                x, dx, hs = polynomial(y, pvec, mesh)
+                lo, hi = -highest(-x, -dx, hs), highest(x, dx, hs)
+                if g is None:
+                    return lo, hi, jnp.zeros((0, 2))
+                G, dG = jax.vmap(jax.vmap(lambda z, d: jax.jvp(lambda w: g(w, pvec), (z,),
+                                                               (d,))))(x, dx)
+                return lo, hi, jnp.stack([highest(G, dG, hs), -highest(-G, -dG, hs)], axis=1)
+
+            def poly_at(y, pvec, mesh, s):
+                """The collocation orbit at the positions ``s`` in [0, 1]."""
+                u = jnp.append(y, pvec[0])
+                tau = system.actual_mesh(u, mesh)
+                h, sq = jnp.diff(tau), system.scales(mesh)
+                Xi = system.nodes(u, sq)
+                j = jnp.clip(jnp.searchsorted(tau, s, side="right") - 1, 0, ntst - 1)
+                xi = (s - tau[j]) / h[j]
+                nodes = jnp.linspace(0.0, 1.0, ncol + 1)
+                diff = xi[:, None] - nodes[None, :]                       # (M, ncol+1)
+                den = np.array([np.prod([a - b for b in np.linspace(0, 1, ncol + 1) if b != a])
+                                for a in np.linspace(0, 1, ncol + 1)])
+                L = jnp.stack([jnp.prod(diff[:, [m for m in range(ncol + 1) if m != i]], axis=1)
+                               / den[i] for i in range(ncol + 1)], axis=1)
+                return jnp.einsum("mi,min->mn", L, Xi[j])
+
+            fns = {
                 "residual": system.residual,
                 "correct": lin.make_corrector(system, label, dense),
                 "pencil": jax.jit(lambda y, pvec, mesh: jnp.stack(system.pencil(
                     jnp.append(y, pvec[0]), {"p": pvec, "k": 0, "mesh": mesh,
-                                             "cx": jnp.zeros((self.ntst, self.ncol, n)),
-                                             "cdx": jnp.zeros((self.ntst, self.ncol, n))}))),
+                                             "cx": jnp.zeros((ntst, ncol, n)),
+                                             "cdx": jnp.zeros((ntst, ncol, n))}))),
                 "sample": jax.jit(sample),
                 "f": jax.jit(f),
                 "jac": jax.jit(jax.jacfwd(f)),
                 "extent": jax.jit(extent),
-                "orbit": jax.jit(lambda x0, T, pvec: trajectory(f, x0, T, pvec, steps, "rk4")),
+                "orbit": jax.jit(lambda x0, T, pvec: trajectory(f, x0, T, pvec, steps, "rk4", g)),
+                "poly_summary": jax.jit(poly_summary),
+                "poly_at": jax.jit(poly_at),
                 "Bu": bilinear(system.residual, f"cycles-Bu:{problem.name}:colloc"),
             }
+            if g is not None:
+                fns["g"] = jax.jit(jax.vmap(g, in_axes=(0, None)))
+                fns["gdot"] = jax.jit(jax.vmap(lambda z, d, pvec: jax.jvp(
+                    lambda w: g(w, pvec), (z,), (d,))[1], in_axes=(0, 0, None)))
+            return fns
 
         return problem.cached(key, build)
+
+    # -- the orbit itself, and switching surfaces ------------------------------------------------
+    def summary(self, fns, y, pvec, n):
+        """``(lohi, extremes)`` of the collocation orbit ``y`` itself (not of a flow from its
+        start): per-state min and max, and per surface ``[max g, min g]`` (None without
+        surfaces)."""
+        lo, hi, ext = fns["poly_summary"](np.asarray(y, float), np.asarray(pvec, float),
+                                          self.tau)
+        ext = np.asarray(ext)
+        return np.stack([np.asarray(lo), np.asarray(hi)]), (ext if ext.size else None)
+
+    def trajectory(self, fns, y, pvec, n):
+        """The collocation orbit at ``steps + 1`` equally spaced times over one period."""
+        s = np.linspace(0.0, 1.0, self.steps + 1)
+        return np.asarray(fns["poly_at"](np.asarray(y, float), np.asarray(pvec, float),
+                                         self.tau, s))
+
+    def relaid(self, problem, fns, y, pvec, n):
+        """``(method, origin)``: the layout the orbit ``y`` needs where it differs from this
+        method's (an orbit that began or ceased to cross a surface), else None."""
+        if problem.g_or_none is None:
+            return None
+        pv = np.asarray(pvec, float)
+        X, tau = self.states(y, n), self.actual_tau(y, n)
+        gfun = lambda pts: fns["g"](np.asarray(pts, float), pv)
+        current = [(float(tau[b]), j) for b, j in (self.crossings or ())]
+        balanced = cs.balanced(X, tau, self.ncol)
+        if balanced and cs.unchanged(cs.grid_values(X, tau, self.ncol, gfun)[1], current):
+            return None
+        found = cs.crossings_of(X, tau, self.ncol, gfun)
+        keep = cs.wanted(found, current)
+        if cs.same_layout(keep, current) and balanced:
+            return None
+        if not keep:
+            mesh = cm.equidistributed(X, tau, self.ncol)
+            return dataclasses.replace(self, mesh=tuple(mesh), crossings=None), 0.0
+        s = np.array([c[0] for c in keep])
+        x, dx = cs.evaluate(X, tau, self.ncol, s)
+        dg = np.asarray(fns["gdot"](x, dx, pv))
+        G = np.asarray(gfun(cs.evaluate(X, tau, self.ncol, np.linspace(0, 1, 8 * self.nodes,
+                                                                        endpoint=False))[0]))
+        span = np.ptp(G, axis=0) + 1e-300
+        dgds = np.array([abs(dg[m, j]) / span[j] for m, (_, j) in enumerate(keep)])
+        origin, mesh, marks = cs.layout(keep, X, tau, self.ncol, int(self.ntst), dgds)
+        return dataclasses.replace(self, mesh=tuple(mesh), crossings=marks), origin
+
+    def carried(self, old: "Collocation", u, origin: float, fns_old, pvec, n) -> np.ndarray:
+        """The continuation vector ``u`` of ``old`` on this method's layout (chosen by
+        ``old.relaid`` with the phase origin ``origin``): the crossings refined on the orbit,
+        the old polynomial evaluated at the new nodes."""
+        u = np.asarray(u, float)
+        y, p = u[:-1], u[-1]
+        X, tau, T = old.states(y, n), old.actual_tau(y, n), old.period(y, n)
+        marks = self.crossings or ()
+        if marks:
+            pv = np.asarray(pvec, float)
+            gfun = lambda pts: fns_old["g"](np.asarray(pts, float), pv)
+            roots = cs.refined_roots(X, tau, old.ncol, gfun,
+                                     origin + self.tau[[b for b, _ in marks]],
+                                     [j for _, j in marks])
+            o = roots[0]
+            sig = np.mod(roots - o, 1.0)[1:]
+        else:
+            o, sig = origin, np.zeros(0)
+        s = cm.node_positions(self.mapped_tau(sig), self.ncol)
+        Xn = cs.evaluate(X, tau, old.ncol, s + o)[0]
+        return np.append(self.packed(Xn, T, sig), p)
 
     def _pencil(self, fns, y, pvec, n):
         """``(P, S)`` of the periodic QR reduction at the orbit ``y`` (the phase reference is not
@@ -348,3 +527,21 @@ def _resampled(X, old: Collocation, new: Collocation) -> np.ndarray:
     L, _ = cm._lagrange(np.linspace(0.0, 1.0, ncol + 1), xi)
     Xi = np.asarray(X)[cm.intervals(old.ntst, ncol)]               # (ntst, ncol+1, n)
     return np.einsum("ki,kin->kn", L, Xi[j])
+
+
+def _checked_crossings(crossings, ntst: int):
+    """The crossings as a tuple of ``(mesh index, surface index)`` pairs starting at mesh index
+    0 and increasing (None or empty: None). Raises InputError otherwise."""
+    if not crossings:
+        return None
+    try:
+        out = tuple((int(b), int(j)) for b, j in crossings)
+    except (TypeError, ValueError):
+        raise InputError("Collocation: crossings must be (mesh index, surface index) pairs") \
+            from None
+    b = [q[0] for q in out]
+    if b[0] != 0 or any(y <= x for x, y in zip(b, b[1:])) or b[-1] >= ntst \
+            or min(q[1] for q in out) < 0:
+        raise InputError("Collocation: crossings' mesh indices must start at 0 and increase "
+                         f"below ntst = {ntst}, with surface indices >= 0")
+    return out

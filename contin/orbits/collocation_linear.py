@@ -21,6 +21,12 @@ rows are condensed alike; the reduced system in ``(V_0..V_{ntst−1}, T, p)``, o
 ``ntst·n + 2``, is solved densely, and the interior values follow by back substitution. For the
 wheelset at ``ntst = 20`` this is a ``82 × 82`` solve instead of ``322 × 322``.
 
+**No batched LAPACK calls.** The per-interval QR and triangular solves run one interval at a
+time (``lax.map``), not ``vmap``-batched: jaxlib's batched LAPACK kernels split the batch over
+XLA's intra-op thread pool and wait for it from inside a pool thread, which deadlocks on a
+2-core machine once the batch is large enough (seen from ``ntst = 60`` on the bogie: every
+thread idle, one blocked in ``ParallelBatchMap`` of ``lapack_dtrsm_ffi``).
+
 **Multipliers.** The condensed homogeneous equations ``Ã_j V_j + B̃_j V_{j+1} = 0`` with
 ``V_ntst = μ V_0`` are the discrete Floquet problem. Forming ``M = Π (−B̃_j⁻¹ Ã_j)`` loses the
 small multipliers when they span decades (stiff, strongly damped orbits), so the blocks are
@@ -42,24 +48,68 @@ from .collocation_mesh import collocation_matrices
 
 class System:
     """The collocation system for ``n`` states on ``ntst × ncol``; ``args`` of the residual:
-    ``p`` (all parameters), ``k`` (the continued one), ``mesh`` (``ntst + 1``), ``cx``, ``cdx``
-    (the phase reference at the collocation points)."""
+    ``p`` (all parameters), ``k`` (the continued one), ``mesh`` (``ntst + 1``: the reference
+    mesh), ``cx``, ``cdx`` (the phase reference at the collocation points).
 
-    def __init__(self, f, n: int, ntst: int, ncol: int):
+    ``crossings`` (with switching surfaces ``g``): ``((b_1, j_1), ..., (b_c, j_c))``, mesh indices
+    ``0 = b_1 < ... < b_c < ntst`` where the orbit crosses surface ``j_q``. The intervals between
+    two crossings form a *piece*; the pieces' ends ``σ_2..σ_c`` (in ``s``) are unknowns after
+    ``T``, each piece's mesh the reference mesh mapped affinely onto ``[σ_q, σ_{q+1}]``
+    (``σ_1 = 0``, ``σ_{c+1} = 1``), and the rows ``g_{j_q}(x(σ_q)) = 0`` replace the integral
+    phase condition (the first crossing at ``s = 0`` fixes the phase). Without crossings the
+    unknowns are ``(z, T, p)`` and the phase condition is AUTO's integral one."""
+
+    def __init__(self, f, n: int, ntst: int, ncol: int, g=None, crossings=()):
         self.f, self.n, self.ntst, self.ncol = f, n, ntst, ncol
         self.N = ntst * ncol
         _, w, L, D = collocation_matrices(ncol)
         self.w, self.L, self.D = jnp.asarray(w), jnp.asarray(L), jnp.asarray(D)
+        self.g = g
+        self.crossings = tuple((int(b), int(j)) for b, j in crossings)
+        c = len(self.crossings)
+        self.c = c
+        if c:
+            b = [q[0] for q in self.crossings]
+            if b[0] != 0 or any(b2 <= b1 for b1, b2 in zip(b, b[1:])) or b[-1] >= ntst:
+                raise ValueError(f"crossings must start at mesh index 0 and increase: {b}")
+            ends = np.array(b + [ntst])
+            self._piece = np.repeat(np.arange(c), np.diff(ends))          # piece of interval j
+            self._ends = ends
+            self._cross_nodes = np.array(b) * ncol
+            self._surf = np.array([q[1] for q in self.crossings])
+        #: dense columns after the node values (T, σ_2..σ_c, p) and dense rows (crossings or the
+        #: phase, then the engine's border)
+        self.d = 2 + max(c - 1, 0)
 
     # -- the mesh as traced arrays ----------------------------------------------------------------
-    def geometry(self, mesh):
-        """Interval widths ``h`` and the scales ``√w`` of the nodes, from the traced mesh."""
+    def scales(self, mesh):
+        """The scales ``√w`` of the nodes, from the reference mesh (fixed for a branch)."""
         ncol = self.ncol
         h = jnp.diff(mesh)
         s = (mesh[:-1, None] + h[:, None] * jnp.arange(ncol)[None, :] / ncol).ravel()
         nxt = jnp.append(s[1:], 1.0)
         prv = jnp.concatenate([s[-1:] - 1.0, s[:-1]])
-        return h, jnp.sqrt(0.5 * (nxt - prv))
+        return jnp.sqrt(0.5 * (nxt - prv))
+
+    def sigma(self, u):
+        """The pieces' ends ``(0, σ_2, ..., σ_c, 1)`` (``c + 1``)."""
+        i = self.N * self.n + 1
+        return jnp.concatenate([jnp.zeros(1), u[i:i + self.c - 1], jnp.ones(1)])
+
+    def actual_mesh(self, u, mesh):
+        """The mesh of the orbit ``u``: the reference mesh, each piece mapped onto its ends."""
+        if not self.c:
+            return mesh
+        sig = self.sigma(u)
+        lo = mesh[self._ends[:-1]]
+        ratio = (sig[1:] - sig[:-1]) / (mesh[self._ends[1:]] - lo)
+        p = np.append(self._piece, self.c - 1)
+        return sig[p] + (mesh - lo[p]) * ratio[p]
+
+    def geometry(self, mesh, u=None):
+        """Interval widths ``h`` (of the orbit ``u``'s mesh when given) and the scales ``√w``."""
+        m = mesh if u is None else self.actual_mesh(u, mesh)
+        return jnp.diff(m), self.scales(mesh)
 
     def nodes(self, u, sq):
         """``X`` per interval, ``(ntst, ncol + 1, n)`` (each interval with its end node)."""
@@ -78,28 +128,36 @@ class System:
         return args["p"].at[args["k"]].set(u[-1])
 
     def phase(self, u, args):
+        """The rows that fix the phase: the crossings ``g_{j_q}(x(σ_q))`` (``c``), or AUTO's
+        integral phase condition (one)."""
+        if self.c:
+            pvec = self.parameters(u, args)
+            sq = self.scales(args["mesh"])
+            X = u[: self.N * self.n].reshape(self.N, self.n)[self._cross_nodes] \
+                / sq[self._cross_nodes][:, None]
+            G = jax.vmap(lambda x: self.g(x, pvec))(X)
+            return G[jnp.arange(self.c), self._surf]
         h, sq = self.geometry(args["mesh"])
         xc, _ = self.at_points(self.nodes(u, sq), h)
-        return jnp.einsum("j,c,jcn->", h, self.w, (xc - args["cx"]) * args["cdx"])
+        return jnp.einsum("j,c,jcn->", h, self.w, (xc - args["cx"]) * args["cdx"])[None]
 
     def residual(self, u, args):
         pvec = self.parameters(u, args)
         T = u[self.N * self.n]
-        h, sq = self.geometry(args["mesh"])
+        h, sq = self.geometry(args["mesh"], u)
         xc, dxc = self.at_points(self.nodes(u, sq), h)
         fc = jax.vmap(lambda x: self.f(x, pvec))(xc.reshape(-1, self.n)).reshape(xc.shape)
-        phase = jnp.einsum("j,c,jcn->", h, self.w, (xc - args["cx"]) * args["cdx"])
-        return jnp.concatenate([(dxc - T * fc).ravel(), phase[None]])
+        return jnp.concatenate([(dxc - T * fc).ravel(), self.phase(u, args)])
 
     # -- the Jacobian in blocks ----------------------------------------------------------------------
     def blocks(self, u, args, with_params: bool = True):
         """``F`` (collocation rows, ``(ntst, ncol n)``), ``K`` (their derivatives by the interval's
-        node values, ``(ntst, ncol n, (ncol+1) n)``), ``G`` (by ``T`` and ``p``, ``(ntst, ncol n,
-        2)``), the phase value and its gradient in ``u``."""
+        node values, ``(ntst, ncol n, (ncol+1) n)``), ``G`` (by ``T``, the pieces' ends and ``p``,
+        ``(ntst, ncol n, d)``), the phase rows (:meth:`phase`) and their gradients in ``u``."""
         n, ntst, ncol = self.n, self.ntst, self.ncol
         pvec = self.parameters(u, args)
         T = u[self.N * n]
-        h, sq = self.geometry(args["mesh"])
+        h, sq = self.geometry(args["mesh"], u)
         Xi = self.nodes(u, sq)
         xc, dxc = self.at_points(Xi, h)
         pts = xc.reshape(-1, n)
@@ -115,23 +173,32 @@ class System:
         if with_params:
             e = jnp.zeros_like(pvec).at[args["k"]].set(1.0)
             fp = jax.vmap(lambda x: jax.jvp(lambda q: self.f(x, q), (pvec,), (e,))[1])(pts)
-            G = jnp.stack([-fc.reshape(ntst, ncol * n), -T * fp.reshape(ntst, ncol * n)], axis=-1)
+            cols = [-fc.reshape(ntst, ncol * n)]
+            if self.c > 1:
+                # dF_j/dσ: the rows depend on the pieces' ends through 1/h_j only
+                dh = jax.jacfwd(lambda sg: jnp.diff(self.actual_mesh(
+                    u.at[self.N * n + 1:self.N * n + self.c].set(sg), args["mesh"])))(
+                    u[self.N * n + 1:self.N * n + self.c])                       # (ntst, c-1)
+                dF = -(dxc / h[:, None, None]).reshape(ntst, ncol * n)
+                cols += [dF * dh[:, None, q] for q in range(self.c - 1)]
+            cols.append(-T * fp.reshape(ntst, ncol * n))
+            G = jnp.stack(cols, axis=-1)
         else:
             G = None
-        phase = jnp.einsum("j,c,jcn->", h, self.w, (xc - args["cx"]) * args["cdx"])
-        grad = jax.grad(self.phase)(u, args)
+        phase = self.phase(u, args)
+        grad = jax.jacfwd(self.phase)(u, args)
         return F, K, G, phase, grad
 
     def dense_jacobian(self, K, G, grad):
-        """``F_u`` (``N n + 1`` rows, ``N n + 2`` columns) assembled from the blocks."""
-        n, ntst, ncol, N = self.n, self.ntst, self.ncol, self.N
+        """``F_u`` (``N n + d − 1`` rows, ``N n + d`` columns) assembled from the blocks."""
+        n, ntst, ncol, N, d = self.n, self.ntst, self.ncol, self.N, self.d
         rows = np.arange(ntst * ncol * n).reshape(ntst, ncol * n)
         nodes = (np.arange(ntst)[:, None] * ncol + np.arange(ncol + 1)[None, :]) % N
         cols = (nodes[:, :, None] * n + np.arange(n)[None, None, :]).reshape(ntst, -1)
-        J = jnp.zeros((N * n, N * n + 2), dtype=K.dtype)
+        J = jnp.zeros((N * n, N * n + d), dtype=K.dtype)
         J = J.at[rows[:, :, None], cols[:, None, :]].set(K)
-        J = J.at[:, N * n:].set(G.reshape(N * n, 2))
-        return jnp.vstack([J, grad[None, :]])
+        J = J.at[:, N * n:].set(G.reshape(N * n, d))
+        return jnp.vstack([J, grad])
 
     # -- condensation of parameters -----------------------------------------------------------------
     def condense(self, K):
@@ -139,46 +206,47 @@ class System:
         columns ``Qᵀ[A B]``."""
         n, ncol = self.n, self.ncol
         C = K[:, :, n:ncol * n]
-        Q, R = jnp.linalg.qr(C, mode="complete")
+        Q, R = jax.lax.map(lambda c: jnp.linalg.qr(c, mode="complete"), C)
         AB = jnp.concatenate([K[:, :, :n], K[:, :, ncol * n:]], axis=2)
         return Q, R[:, : (ncol - 1) * n, :], jnp.einsum("jrq,jrc->jqc", Q, AB)
 
     def solve(self, K, G, dense, rhs, rhs_dense):
         """Solve ``[K-blocks, G; dense] du = [rhs; rhs_dense]`` (``dense``: two full rows of
-        length ``N n + 2``, the phase gradient and the border) by condensation."""
-        n, ntst, ncol, N = self.n, self.ntst, self.ncol, self.N
+        length ``N n + d``: the phase rows and the border) by condensation."""
+        n, ntst, ncol, N, d = self.n, self.ntst, self.ncol, self.N, self.d
         m1 = (ncol - 1) * n
         Q, R1, QAB = self.condense(K)
         QG = jnp.einsum("jrq,jrc->jqc", Q, G)
         Qr = jnp.einsum("jrq,jr->jq", Q, rhs)
         At, Bt, Gt, rt = QAB[:, :m1, :n], QAB[:, :m1, n:], QG[:, :m1], Qr[:, :m1]
         Ab, Bb, Gb, rb = QAB[:, m1:, :n], QAB[:, m1:, n:], QG[:, m1:], Qr[:, m1:]
-        dX = dense[:, : N * n].reshape(2, ntst, ncol, n)
-        dV, dW = dX[:, :, 0, :], dX[:, :, 1:, :].reshape(2, ntst, m1)
+        dX = dense[:, : N * n].reshape(d, ntst, ncol, n)
+        dV, dW = dX[:, :, 0, :], dX[:, :, 1:, :].reshape(d, ntst, m1)
         # Y_j = R1_j^{-T} dW_j: the dense rows' weights on the interior eliminations
-        tri = jax.vmap(lambda R, b: jax.scipy.linalg.solve_triangular(R, b, trans="T"))
-        Y = tri(R1, jnp.transpose(dW, (1, 2, 0)))                      # (ntst, m1, 2)
-        cA = jnp.einsum("jmr,jmc->jrc", Y, At)                          # (ntst, 2, n)
+        Y = jax.lax.map(lambda a: jax.scipy.linalg.solve_triangular(a[0], a[1], trans="T"),
+                        (R1, jnp.transpose(dW, (1, 2, 0))))             # (ntst, m1, d)
+        cA = jnp.einsum("jmr,jmc->jrc", Y, At)                          # (ntst, d, n)
         cB = jnp.einsum("jmr,jmc->jrc", Y, Bt)
         coefV = jnp.transpose(dV, (1, 0, 2)) - cA - jnp.roll(cB, 1, axis=0)
         coefP = dense[:, N * n:] - jnp.einsum("jmr,jmc->rc", Y, Gt)
         rhsD = rhs_dense - jnp.einsum("jmr,jm->r", Y, rt)
-        # the reduced system in (V_0..V_{ntst-1}, T, p)
-        size = ntst * n + 2
+        # the reduced system in (V_0..V_{ntst-1}, T, σ, p)
+        size = ntst * n + d
         rows = np.arange(ntst * n).reshape(ntst, n)
         colB = np.roll(rows, -1, axis=0)
         M = jnp.zeros((size, size), dtype=K.dtype)
         M = M.at[rows[:, :, None], rows[:, None, :]].set(Ab)
         M = M.at[rows[:, :, None], colB[:, None, :]].set(Bb)
-        M = M.at[: ntst * n, ntst * n:].set(Gb.reshape(ntst * n, 2))
-        M = M.at[ntst * n:, : ntst * n].set(jnp.transpose(coefV, (1, 0, 2)).reshape(2, ntst * n))
+        M = M.at[: ntst * n, ntst * n:].set(Gb.reshape(ntst * n, d))
+        M = M.at[ntst * n:, : ntst * n].set(jnp.transpose(coefV, (1, 0, 2)).reshape(d, ntst * n))
         M = M.at[ntst * n:, ntst * n:].set(coefP)
         sol = jnp.linalg.solve(M, jnp.concatenate([rb.ravel(), rhsD]))
         V, P = sol[: ntst * n].reshape(ntst, n), sol[ntst * n:]
         Vn = jnp.roll(V, -1, axis=0)
         b = (rt - jnp.einsum("jmc,jc->jm", At, V) - jnp.einsum("jmc,jc->jm", Bt, Vn)
              - jnp.einsum("jmc,c->jm", Gt, P))
-        W = jax.vmap(jax.scipy.linalg.solve_triangular)(R1, b).reshape(ntst, ncol - 1, n)
+        W = jax.lax.map(lambda a: jax.scipy.linalg.solve_triangular(*a), (R1, b)).reshape(
+            ntst, ncol - 1, n)
         X = jnp.concatenate([V[:, None, :], W], axis=1).ravel()
         return jnp.concatenate([X, P])
 
@@ -238,7 +306,7 @@ def make_corrector(system: System, label: str, dense: bool):
         def body(state):
             u, it, done, ok = state
             F, K, G, phase, D = bordered(u, args, t)
-            du = system.solve(K, G, D, F, jnp.stack([phase, t @ (u - u_pred)]))
+            du = system.solve(K, G, D, F, jnp.append(phase, t @ (u - u_pred)))
             u_new = u - du
             finite = jnp.all(jnp.isfinite(u_new))
             small = jnp.max(jnp.abs(du)) <= tol * (1.0 + jnp.max(jnp.abs(u_new)))
@@ -247,15 +315,15 @@ def make_corrector(system: System, label: str, dense: bool):
         u, it, done, ok = jax.lax.while_loop(
             cond, body, (u_pred, jnp.asarray(0), jnp.asarray(False), jnp.asarray(True)))
         F, K, G, phase, D = bordered(u, args, t)
-        tau = system.solve(K, G, D, jnp.zeros_like(F), jnp.array([0.0, 1.0]))
+        tau = system.solve(K, G, D, jnp.zeros_like(F), jnp.eye(system.d)[-1])
         tau = tau / jnp.linalg.norm(tau)
         tau = jnp.where(tau @ t < 0, -tau, tau)
-        Fall = jnp.concatenate([F.ravel(), phase[None]])
+        Fall = jnp.concatenate([F.ravel(), phase])
         fnorm = jnp.max(jnp.abs(Fall))
         converged = done & ok & jnp.all(jnp.isfinite(Fall)) & jnp.all(jnp.isfinite(tau))
         parts = [u, tau]
         if dense:
-            parts.append(system.dense_jacobian(K, G, D[0]).ravel())
+            parts.append(system.dense_jacobian(K, G, D[:-1]).ravel())
         parts.append(jnp.stack([it.astype(u.dtype), converged.astype(u.dtype), fnorm,
                                 jnp.zeros((), u.dtype)]))
         return jnp.concatenate(parts)

@@ -1,0 +1,120 @@
+"""Collocation on switching surfaces (contin/orbits/collocation_surfaces.py and the crossings of
+contin.Collocation): the polynomial and its crossings against closed forms, the layout's
+hysteresis, and the dead-band Hopf normal form, whose cycle grazes the walls exactly at
+mu = eta², continued past the grazing point on a mesh whose pieces end at the crossings and
+checked against shooting (which steps exactly onto the surfaces)."""
+
+import math
+
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import contin
+from contin.orbits import collocation_mesh as cm
+from contin.orbits import collocation_surfaces as cs
+from contin.orbits import method_from_settings
+
+
+def _circle(ntst=40, ncol=4):
+    tau = np.linspace(0.0, 1.0, ntst + 1)
+    s = cm.node_positions(tau, ncol)
+    X = np.stack([np.cos(2 * math.pi * s), np.sin(2 * math.pi * s)], axis=1)
+    return X, tau, ncol
+
+
+def test_polynomial_values_and_derivatives_match_the_circle():
+    X, tau, ncol = _circle()
+    s = np.linspace(0.0, 1.0, 97)
+    x, dx = cs.evaluate(X, tau, ncol, s)
+    np.testing.assert_allclose(x[:, 0], np.cos(2 * math.pi * s), atol=1e-8)
+    np.testing.assert_allclose(dx[:, 1], 2 * math.pi * np.cos(2 * math.pi * s), atol=1e-5)
+
+
+def test_crossings_of_the_circle_are_located_on_the_polynomial():
+    """x = cos 2πs crosses 1/2 at s = 1/6 and 5/6, y = sin 2πs crosses 1/2 at 1/12 and 5/12."""
+    X, tau, ncol = _circle()
+    gfun = lambda P: np.stack([P[:, 0] - 0.5, P[:, 1] - 0.5], axis=1)
+    found = cs.crossings_of(X, tau, ncol, gfun)
+    assert [j for _, j in found] == [1, 0, 1, 0]
+    np.testing.assert_allclose([s for s, _ in found], [1 / 12, 1 / 6, 5 / 12, 5 / 6], atol=1e-9)
+    roots = cs.refined_roots(X, tau, ncol, gfun, [0.17, 0.83], [0, 0])
+    np.testing.assert_allclose(roots, [1 / 6, 5 / 6], atol=1e-9)
+
+
+def test_short_excursions_enter_and_leave_the_layout_with_hysteresis():
+    a = [(0.1, 0), (0.1 + 1e-3, 0), (0.6, 1), (0.7, 1)]
+    # a new pair 1e-3 apart is shorter than ENTER: not yet in the layout
+    assert cs.wanted(a, []) == [(0.6, 1), (0.7, 1)]
+    # the same pair held by the layout stays until it is shorter than LEAVE
+    assert cs.wanted(a, a) == a
+    b = [(0.1, 0), (0.1 + 1e-4, 0), (0.6, 1), (0.7, 1)]
+    assert cs.wanted(b, b) == [(0.6, 1), (0.7, 1)]
+    assert cs.same_layout(a, list(reversed(a))) and not cs.same_layout(a[:2], a)
+
+
+def test_bad_crossings_are_input_errors():
+    for bad in (((1, 0),), ((0, 0), (0, 1)), ((0, 0), (40, 0)), (("a", 0),), ((0, -1),)):
+        with pytest.raises(contin.InputError):
+            contin.Collocation(ntst=40, crossings=bad)
+    with pytest.raises(contin.InputError, match="switching surfaces"):
+        contin.Collocation(ntst=40, crossings=((0, 0),)).compiled(
+            contin.load_problem("hopf_normal_form"), "gmres")
+
+
+@pytest.fixture(scope="module")
+def deadband():
+    eq = contin.equilibria("hopf_deadband", "mu", stop=1.0)
+    h = eq.special("H", 1)
+    po = contin.cycles(h, stop=0.6, method=contin.Collocation(ntst=40))
+    ref = contin.cycles(h, stop=0.6, method=contin.Shooting(steps=1600))
+    return h, po, ref
+
+
+def test_deadband_grazing_is_at_mu_eta_squared(deadband):
+    _, po, ref = deadband
+    assert po.status == "completed" and po.values[-1] == pytest.approx(0.6, abs=1e-12)
+    (gr,) = po.special("GR")
+    assert gr.data["surface"] == "wall" and gr.converged
+    assert gr.params["mu"] == pytest.approx(0.25, abs=1e-10)          # eta² exactly
+    # before the grazing the cycle is the normal form's circle of radius sqrt(mu)
+    i = gr.index
+    np.testing.assert_allclose(po.period[:i], 2 * math.pi, atol=1e-9)
+    np.testing.assert_allclose(po.amplitude[:i, 0], np.sqrt(po.values[:i]), rtol=1e-8)
+    # past it the mesh has a piece per crossing: two walls, each crossed in and out
+    method = method_from_settings(po.settings)
+    assert method.crossings is not None and len(method.crossings) == 4
+    assert po.u.shape[1] == method.size(2) + 1
+    assert np.all(np.isnan(po.u[0, method.size(2) - 2:]))   # the first layout had no crossings
+    assert np.max(po.trivial_error) < 1e-5
+
+
+def test_deadband_cycles_past_grazing_match_shooting(deadband):
+    _, po, ref = deadband
+    from scipy.interpolate import CubicSpline
+
+    # the period along the branch past the grazing point, against exact-event shooting
+    # interpolated (cubic spline; mu increases along both branches) at the same mu
+    assert np.all(np.diff(ref.values) > 0) and np.all(np.diff(po.values) > 0)
+    past = po.values > 0.26
+    T_ref = CubicSpline(ref.values, ref.period)(po.values[past])
+    np.testing.assert_allclose(po.period[past], T_ref, rtol=2e-6)
+    assert po.period[-1] == pytest.approx(ref.period[-1], rel=1e-6)
+    assert po.amplitude[-1] == pytest.approx(ref.amplitude[-1], rel=1e-6)
+    mu_po = np.sort(np.abs(po.multipliers[-1]))
+    mu_ref = np.sort(np.abs(ref.multipliers[-1]))
+    np.testing.assert_allclose(mu_po, mu_ref, rtol=1e-5, atol=1e-7)
+
+
+def test_deadband_branch_resumes_on_its_last_layout(deadband, tmp_path):
+    h, _, ref = deadband
+    part = contin.cycles(h, stop=0.6, method=contin.Collocation(ntst=40),
+                         settings=contin.Settings(max_steps=120))
+    assert part.status == "max_steps" and part.values[-1] > 0.25
+    path = tmp_path / "po.h5"
+    part.save(path)
+    back = contin.load(path)
+    assert method_from_settings(back.settings) == method_from_settings(part.settings)
+    po = contin.cycles(None, 0.6, resume=str(path))
+    assert po.status == "completed" and po.values[-1] == pytest.approx(0.6, abs=1e-12)
+    assert po.period[-1] == pytest.approx(ref.period[-1], rel=1e-6)
