@@ -6,7 +6,6 @@ checked against shooting (which steps exactly onto the surfaces)."""
 
 import math
 
-import jax.numpy as jnp
 import numpy as np
 import pytest
 
