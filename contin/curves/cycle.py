@@ -277,7 +277,7 @@ class CycleCurve(Curve):
             return (Status.BOUND, f"the orbit at {self.param_name}={pt.u[-1]:.10g} leaves the "
                     f"range where the model is defined: {out}; the branch stops here rather than "
                     "extrapolate (extend the model's range, e.g. a wider contact table)")
-        if pt.info["trivial_error"] > 1e-2:
+        if _discretisation_error(pt) > 1e-2:
             if biggest > 1e4:
                 return (Status.DIVERGED, f"the monodromy matrix is ill-conditioned at "
                         f"{self.param_name}={pt.u[-1]:.10g} (largest multiplier {biggest:.3g}, "
@@ -392,6 +392,20 @@ class CycleCurve(Curve):
         data = self._data(pt)
         data["theta"] = float(abs(np.angle(z)))
         return data, abs(abs(z) - 1.0) < 1e-8
+
+
+def _discretisation_error(pt: Point) -> float:
+    """How far the discretised monodromy is from having an exact multiplier 1: the trivial
+    multiplier's error ``|μ_a − 1|`` times ``|μ_b − 1| / (1 + |μ_b − 1|)``, ``μ_b`` the next
+    closest to 1. Away from a fold it is about ``|μ_a − 1|``; next to a fold of cycles, where
+    ``μ_b → 1`` and a discretisation error ``ε`` moves the trivial multiplier by ``ε / |μ_b − 1|``
+    (or ``√ε`` at the fold), it stays about ``ε`` instead of growing."""
+    a = float(pt.info["trivial_error"])
+    rest = np.asarray(pt.info["rest"])
+    if rest.size == 0:
+        return a
+    b = float(np.min(np.abs(rest - 1.0)))
+    return a * b / (1.0 + b)
 
 
 def _padded(rows) -> np.ndarray:

@@ -429,6 +429,12 @@ def _relaid(curve, pt, nxt, settings, ignore):
             f"collocation: Newton's method did not converge on the new layout of the mesh at "
             f"{curve.param_name}={pt.u[-1]:.10g}, where the orbit's crossings of the switching "
             f"surfaces changed; try more intervals ({old.refine_hint}) or Shooting")
+    # the sense of travel: the period's and the parameter's parts of the tangent mean the same
+    # on both layouts (a map that is not smooth at this orbit could turn the carried tangent)
+    sense = (old.period(pt.t[:-1], n) * method.period(first.t[:-1], n)
+             + float(pt.t[-1]) * float(first.t[-1]))
+    if sense < 0:
+        first.t = -first.t
     first.info = new.describe(first)
     new.accept(first)
     return new, correct, first
