@@ -21,11 +21,13 @@ rows are condensed alike; the reduced system in ``(V_0..V_{ntst−1}, T, p)``, o
 ``ntst·n + 2``, is solved densely, and the interior values follow by back substitution. For the
 wheelset at ``ntst = 20`` this is a ``82 × 82`` solve instead of ``322 × 322``.
 
-**No batched LAPACK calls.** The per-interval QR and triangular solves run one interval at a
-time (``lax.map``), not ``vmap``-batched: jaxlib's batched LAPACK kernels split the batch over
-XLA's intra-op thread pool and wait for it from inside a pool thread, which deadlocks on a
-2-core machine once the batch is large enough (seen from ``ntst = 60`` on the bogie: every
-thread idle, one blocked in ``ParallelBatchMap`` of ``lapack_dtrsm_ffi``).
+**Batched LAPACK calls only for small systems.** Above :data:`BATCHED_MAX` collocation
+unknowns the per-interval QR and triangular solves run one interval at a time (``lax.map``), not
+``vmap``-batched: jaxlib's batched LAPACK kernels split the batch over XLA's intra-op thread
+pool and wait for it from inside a pool thread, which deadlocks on a 2-core machine once the
+batch is large enough (seen at ``ntst = 60`` on the bogie, 3 360 unknowns, in most runs: every
+thread idle, one blocked in ``ParallelBatchMap`` of ``lapack_dtrsm_ffi``; never seen at 2 240).
+Below it the batched calls are kept: one at a time makes the wheelset's points 2.2× slower.
 
 **Multipliers.** The condensed homogeneous equations ``Ã_j V_j + B̃_j V_{j+1} = 0`` with
 ``V_ntst = μ V_0`` are the discrete Floquet problem. Forming ``M = Π (−B̃_j⁻¹ Ã_j)`` loses the
@@ -44,6 +46,9 @@ import jax.numpy as jnp
 import numpy as np
 
 from .collocation_mesh import collocation_matrices
+
+#: up to this many collocation unknowns (``N n``) the per-interval LAPACK calls are batched
+BATCHED_MAX = 1024
 
 
 class System:
@@ -206,9 +211,17 @@ class System:
         columns ``Qᵀ[A B]``."""
         n, ncol = self.n, self.ncol
         C = K[:, :, n:ncol * n]
-        Q, R = jax.lax.map(lambda c: jnp.linalg.qr(c, mode="complete"), C)
+        Q, R = self._per_interval(lambda c: jnp.linalg.qr(c, mode="complete"), C)
         AB = jnp.concatenate([K[:, :, :n], K[:, :, ncol * n:]], axis=2)
         return Q, R[:, : (ncol - 1) * n, :], jnp.einsum("jrq,jrc->jqc", Q, AB)
+
+    def _per_interval(self, fn, xs):
+        """``fn`` over the intervals: batched (``vmap``) for small systems, one interval at a
+        time (``lax.map``) from :data:`BATCHED_MAX` collocation unknowns on (see the module
+        docstring: jaxlib's batched LAPACK kernels can deadlock)."""
+        if self.N * self.n <= BATCHED_MAX:
+            return jax.vmap(fn)(xs)
+        return jax.lax.map(fn, xs)
 
     def solve(self, K, G, dense, rhs, rhs_dense):
         """Solve ``[K-blocks, G; dense] du = [rhs; rhs_dense]`` (``dense``: two full rows of
@@ -223,8 +236,8 @@ class System:
         dX = dense[:, : N * n].reshape(d, ntst, ncol, n)
         dV, dW = dX[:, :, 0, :], dX[:, :, 1:, :].reshape(d, ntst, m1)
         # Y_j = R1_j^{-T} dW_j: the dense rows' weights on the interior eliminations
-        Y = jax.lax.map(lambda a: jax.scipy.linalg.solve_triangular(a[0], a[1], trans="T"),
-                        (R1, jnp.transpose(dW, (1, 2, 0))))             # (ntst, m1, d)
+        Y = self._per_interval(lambda a: jax.scipy.linalg.solve_triangular(a[0], a[1], trans="T"),
+                               (R1, jnp.transpose(dW, (1, 2, 0))))      # (ntst, m1, d)
         cA = jnp.einsum("jmr,jmc->jrc", Y, At)                          # (ntst, d, n)
         cB = jnp.einsum("jmr,jmc->jrc", Y, Bt)
         coefV = jnp.transpose(dV, (1, 0, 2)) - cA - jnp.roll(cB, 1, axis=0)
@@ -245,7 +258,7 @@ class System:
         Vn = jnp.roll(V, -1, axis=0)
         b = (rt - jnp.einsum("jmc,jc->jm", At, V) - jnp.einsum("jmc,jc->jm", Bt, Vn)
              - jnp.einsum("jmc,c->jm", Gt, P))
-        W = jax.lax.map(lambda a: jax.scipy.linalg.solve_triangular(*a), (R1, b)).reshape(
+        W = self._per_interval(lambda a: jax.scipy.linalg.solve_triangular(*a), (R1, b)).reshape(
             ntst, ncol - 1, n)
         X = jnp.concatenate([V[:, None, :], W], axis=1).ravel()
         return jnp.concatenate([X, P])
