@@ -520,13 +520,7 @@ class Collocation(OrbitMethod):
 def _resampled(X, old: Collocation, new: Collocation) -> np.ndarray:
     """The node values of the collocation polynomial ``X`` (on ``old``'s mesh) at ``new``'s
     nodes."""
-    s_new = cm.node_positions(new.tau, new.ncol)
-    tau, ncol = old.tau, old.ncol
-    j = np.clip(np.searchsorted(tau, s_new, side="right") - 1, 0, old.ntst - 1)
-    xi = (s_new - tau[j]) / (tau[j + 1] - tau[j])
-    L, _ = cm._lagrange(np.linspace(0.0, 1.0, ncol + 1), xi)
-    Xi = np.asarray(X)[cm.intervals(old.ntst, ncol)]               # (ntst, ncol+1, n)
-    return np.einsum("ki,kin->kn", L, Xi[j])
+    return cs.evaluate(X, old.tau, old.ncol, cm.node_positions(new.tau, new.ncol))[0]
 
 
 def _checked_crossings(crossings, ntst: int):

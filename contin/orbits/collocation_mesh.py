@@ -111,6 +111,20 @@ def intervals(ntst: int, ncol: int) -> np.ndarray:
     return (np.arange(ntst)[:, None] * ncol + np.arange(ncol + 1)[None, :]) % N
 
 
+def error_density(X: np.ndarray, tau: np.ndarray, ncol: int) -> np.ndarray:
+    """De Boor's density ``|x^{(ncol+1)}|^{1/(ncol+1)}`` per interval of the orbit with node
+    values ``X`` on the mesh ``tau``: the ``ncol``-th derivative ``d_j`` is constant on interval
+    ``j``; at mesh point ``j`` the ``(ncol+1)``-th is ``2|d_j − d_{j−1}| / (h_{j−1} + h_j)``
+    (periodic), averaged onto the intervals."""
+    ntst = len(tau) - 1
+    h = np.diff(tau)
+    Xi = np.asarray(X, float)[intervals(ntst, ncol)]                  # (ntst, ncol+1, n)
+    d = np.einsum("i,jin->jn", top_derivative(ncol), Xi) / h[:, None] ** ncol
+    jump = np.linalg.norm(d - np.roll(d, 1, axis=0), axis=1)
+    e = 2.0 * jump / (h + np.roll(h, 1))                              # at mesh point j
+    return (0.5 * (e + np.roll(e, -1))) ** (1.0 / (ncol + 1))         # on interval j
+
+
 def equidistributed(X: np.ndarray, tau: np.ndarray, ncol: int, ntst_new: int | None = None,
                     floor: float = 1e-3) -> np.ndarray:
     """A new mesh of ``ntst_new`` intervals (default: as many as now) that equidistributes
@@ -124,11 +138,7 @@ def equidistributed(X: np.ndarray, tau: np.ndarray, ncol: int, ntst_new: int | N
     ntst = len(tau) - 1
     m = ntst_new or ntst
     h = np.diff(tau)
-    Xi = np.asarray(X, float)[intervals(ntst, ncol)]                  # (ntst, ncol+1, n)
-    d = np.einsum("i,jin->jn", top_derivative(ncol), Xi) / h[:, None] ** ncol
-    jump = np.linalg.norm(d - np.roll(d, 1, axis=0), axis=1)
-    e = 2.0 * jump / (h + np.roll(h, 1))                              # at mesh point j
-    dens = (0.5 * (e + np.roll(e, -1))) ** (1.0 / (ncol + 1))         # on interval j
+    dens = error_density(X, tau, ncol)
     mean = float(np.sum(dens * h))
     if not (math.isfinite(mean) and mean > 0):
         return np.linspace(0.0, 1.0, m + 1)

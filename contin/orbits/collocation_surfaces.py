@@ -263,16 +263,11 @@ def balanced(X, tau, ncol: int, ratio: float = UNBALANCED) -> bool:
 
 
 def _density(X, tau, ncol):
-    """De Boor's error density per interval (as :func:`.collocation_mesh.equidistributed`),
-    with a floor of 1e-3 of its mean."""
-    ntst = len(tau) - 1
+    """De Boor's error density per interval (:func:`.collocation_mesh.error_density`), with a
+    floor of 1e-3 of its mean."""
     h = np.diff(tau)
-    Xi = np.asarray(X, float)[cm.intervals(ntst, ncol)]
-    d = np.einsum("i,jin->jn", cm.top_derivative(ncol), Xi) / h[:, None] ** ncol
-    jump = np.linalg.norm(d - np.roll(d, 1, axis=0), axis=1)
-    e = 2.0 * jump / (h + np.roll(h, 1))
-    dens = (0.5 * (e + np.roll(e, -1))) ** (1.0 / (ncol + 1))
+    dens = cm.error_density(X, tau, ncol)
     mean = float(np.sum(dens * h))
     if not (np.isfinite(mean) and mean > 0):
-        return np.ones(ntst)
+        return np.ones(len(h))
     return dens + 1e-3 * mean
