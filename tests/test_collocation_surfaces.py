@@ -2,7 +2,7 @@
 contin.Collocation): the polynomial and its crossings against closed forms, the layout's
 hysteresis, and the dead-band Hopf normal form, whose cycle grazes the walls exactly at
 mu = eta², continued past the grazing point on a mesh whose pieces end at the crossings and
-checked against shooting (which steps exactly onto the surfaces)."""
+checked against shooting (which steps exactly onto the surfaces; marked slow: about 90 s)."""
 
 import math
 
@@ -70,6 +70,7 @@ def deadband():
     return h, po, ref
 
 
+@pytest.mark.slow
 def test_deadband_grazing_is_at_mu_eta_squared(deadband):
     _, po, ref = deadband
     assert po.status == "completed" and po.values[-1] == pytest.approx(0.6, abs=1e-12)
@@ -88,6 +89,7 @@ def test_deadband_grazing_is_at_mu_eta_squared(deadband):
     assert np.max(po.trivial_error) < 1e-5
 
 
+@pytest.mark.slow
 def test_deadband_cycles_past_grazing_match_shooting(deadband):
     _, po, ref = deadband
     from scipy.interpolate import CubicSpline
@@ -105,6 +107,7 @@ def test_deadband_cycles_past_grazing_match_shooting(deadband):
     np.testing.assert_allclose(mu_po, mu_ref, rtol=1e-5, atol=1e-7)
 
 
+@pytest.mark.slow
 def test_deadband_branch_resumes_on_its_last_layout(deadband, tmp_path):
     h, _, ref = deadband
     part = contin.cycles(h, stop=0.6, method=contin.Collocation(ntst=40),
