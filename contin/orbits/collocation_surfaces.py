@@ -103,15 +103,9 @@ def crossings_of(X, tau, ncol: int, gfun, per: int | None = None) -> list[tuple[
     j = np.array([c[1] for c in changes])
     lo = s[i].copy()
     hi = np.where(i + 1 < len(s), s[(i + 1) % len(s)], 1.0)
-    glo = G[i, j]
     rows = np.arange(len(i))
-    for _ in range(50):        # bisection, all crossings at once
-        mid = 0.5 * (lo + hi)
-        gm = np.asarray(gfun(evaluate(X, tau, ncol, mid)[0]))[rows, j]
-        left = (gm < 0) == (glo < 0)
-        lo, glo = np.where(left, mid, lo), np.where(left, gm, glo)
-        hi = np.where(left, hi, mid)
-    roots = np.mod(0.5 * (lo + hi), 1.0)
+    roots = _bisected(lambda t: np.asarray(gfun(evaluate(X, tau, ncol, t)[0]))[rows, j],
+                      lo, hi, G[i, j])
     order = np.argsort(roots)
     return [(float(roots[m]), int(j[m])) for m in order]
 
@@ -135,14 +129,19 @@ def refined_roots(X, tau, ncol: int, gfun, near, surfaces) -> np.ndarray:
         new = ~ok & ((ga < 0) != (gb < 0))
         lo[new], hi[new] = a[new], b[new]
         ok |= new
-    glo = gval(lo)
-    for _ in range(50):
+    return np.where(ok, _bisected(gval, lo, hi, gval(lo)), np.mod(near, 1.0))
+
+
+def _bisected(gval, lo, hi, glo, steps: int = 50) -> np.ndarray:
+    """The sign changes of ``gval`` in the brackets ``[lo, hi]`` (``glo`` its values at ``lo``),
+    all at once by bisection, as positions modulo 1."""
+    for _ in range(steps):
         mid = 0.5 * (lo + hi)
         gm = gval(mid)
         left = (gm < 0) == (glo < 0)
         lo, glo = np.where(left, mid, lo), np.where(left, gm, glo)
         hi = np.where(left, hi, mid)
-    return np.where(ok, np.mod(0.5 * (lo + hi), 1.0), np.mod(near, 1.0))
+    return np.mod(0.5 * (lo + hi), 1.0)
 
 
 def unchanged(G, current) -> bool:
