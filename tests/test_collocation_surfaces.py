@@ -42,14 +42,34 @@ def test_crossings_of_the_circle_are_located_on_the_polynomial():
 
 
 def test_short_excursions_enter_and_leave_the_layout_with_hysteresis():
-    a = [(0.1, 0), (0.1 + 1e-3, 0), (0.6, 1), (0.7, 1)]
-    # a new pair 1e-3 apart is shorter than ENTER: not yet in the layout
+    short = 0.5 * (cs.LEAVE + cs.ENTER)               # between the two thresholds
+    a = [(0.1, 0), (0.1 + short, 0), (0.6, 1), (0.7, 1)]
+    # a new pair closer than ENTER: not yet in the layout
     assert cs.wanted(a, []) == [(0.6, 1), (0.7, 1)]
     # the same pair held by the layout stays until it is shorter than LEAVE
     assert cs.wanted(a, a) == a
-    b = [(0.1, 0), (0.1 + 1e-4, 0), (0.6, 1), (0.7, 1)]
+    b = [(0.1, 0), (0.1 + 0.5 * cs.LEAVE, 0), (0.6, 1), (0.7, 1)]
     assert cs.wanted(b, b) == [(0.6, 1), (0.7, 1)]
     assert cs.same_layout(a, list(reversed(a))) and not cs.same_layout(a[:2], a)
+    # a pair about to vanish at a tangency leaves even with another surface's crossing between
+    c = [(0.1, 0), (0.1 + 0.2 * cs.LEAVE, 1), (0.1 + 0.5 * cs.LEAVE, 0), (0.6, 1)]
+    assert cs.wanted(c, c) == [(0.1 + 0.2 * cs.LEAVE, 1), (0.6, 1)]
+
+
+def test_crossings_of_different_surfaces_about_to_pass_each_other_hold_one_mesh_point():
+    """Two crossings of different surfaces closer than NEAR_ENTER: the layout takes only the one
+    it already holds (else the first); held ones part only below NEAR_LEAVE; the rest stay."""
+    gap = 0.5 * (cs.NEAR_LEAVE + cs.NEAR_ENTER)
+    a = [(0.2, 0), (0.2 + gap, 1), (0.5, 0), (0.8, 1)]
+    assert cs.wanted(a, []) == [(0.2, 0), (0.5, 0), (0.8, 1)]
+    assert cs.wanted(a, [(0.2 + gap, 1), (0.5, 0), (0.8, 1)]) == [(0.2 + gap, 1), (0.5, 0),
+                                                                  (0.8, 1)]
+    assert cs.wanted(a, a) == a                          # held: kept down to NEAR_LEAVE
+    b = [(0.2, 0), (0.2 + 0.5 * cs.NEAR_LEAVE, 1), (0.5, 0), (0.8, 1)]
+    assert cs.wanted(b, b) == [(0.2, 0), (0.5, 0), (0.8, 1)]
+    # the quick test on grid values that change sign in the held order 0, 1, 0, 1 sees it too
+    G = np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]])
+    assert cs.unchanged(G, a) and not cs.unchanged(G, b)
 
 
 def test_bad_crossings_are_input_errors():

@@ -18,6 +18,9 @@ from an orbit and says when it must change.
   cubed (a kink of depth ``O(ℓ²)`` acting for ``ℓ``), below 1e-8 at the defaults. GR points are
   therefore always located on a layout in which the grazing excursion is not a piece: the GR
   test (the largest value of ``g`` on the orbit) is smooth there and passes through zero.
+  Two crossings of different surfaces that pass each other along a branch are handled alike:
+  while they are closer than :data:`NEAR_ENTER` (:data:`NEAR_LEAVE` once held) the layout holds
+  only one of them, since the piece between them would shrink to nothing and turn over.
 * **The new layout** (:func:`layout`): the phase origin at the most transversal crossing (the
   first crossing at ``s = 0`` is the phase condition), the ``ntst`` intervals shared among the
   pieces by de Boor's error density of the old orbit (at least one each) and equidistributed
@@ -41,7 +44,12 @@ from . import collocation_mesh as cm
 #: a new crossing pair enters the layout when its piece is at least this long (in s = t/T)
 ENTER = 2e-3
 #: a pair of the layout leaves it when its piece is shorter than this
-LEAVE = 5e-4
+LEAVE = 1e-3
+#: a crossing enters the layout only this far (in s) from its neighbours on other surfaces
+NEAR_ENTER = 3e-3
+#: of two neighbouring crossings of different surfaces that the layout holds, one leaves when
+#: they come closer than this (they are about to pass each other)
+NEAR_LEAVE = 1.5e-3
 #: re-mesh when an interval carries more than this multiple of the mean share of the error
 UNBALANCED = 3.0
 
@@ -146,8 +154,9 @@ def _bisected(gval, lo, hi, glo, steps: int = 50) -> np.ndarray:
 
 def unchanged(G, current) -> bool:
     """Quick test on the grid values ``G`` (:func:`grid_values`): the orbit crosses the surfaces
-    as often and in the same cyclic order as the layout ``current`` holds, and none of the
-    layout's pieces between two crossings of one surface is shorter than :data:`LEAVE`."""
+    as often and in the same cyclic order as the layout ``current`` holds, no two successive
+    crossings of one surface are closer than :data:`LEAVE`, and no two neighbouring ones of
+    different surfaces closer than :data:`NEAR_LEAVE`."""
     seq = [j for _, j in sign_changes(G)]
     held = [j for _, j in current]
     if len(seq) != len(held):
@@ -155,9 +164,12 @@ def unchanged(G, current) -> bool:
     if held and not any(seq[r:] + seq[:r] == held for r in range(len(seq))):
         return False
     if len(current) >= 2:
+        pair = _closest_pair(current)
+        if pair is not None and pair[2] < LEAVE:
+            return False
         gaps = _cyclic_gaps(current)
         for a in range(len(current)):
-            if current[a][1] == current[(a + 1) % len(current)][1] and gaps[a] < LEAVE:
+            if current[a][1] != current[(a + 1) % len(current)][1] and gaps[a] < NEAR_LEAVE:
                 return False
     return True
 
@@ -169,9 +181,18 @@ def _cyclic_gaps(found):
 
 def wanted(found, current) -> list[tuple[float, int]]:
     """The crossings the layout should hold: ``found`` (the orbit's, :func:`crossings_of`) less
-    the short excursions — pairs of one surface around a piece shorter than :data:`ENTER` that
-    the current layout ``current`` (its crossings' ``(s, j)``) does not hold, or shorter than
-    :data:`LEAVE` that it does."""
+
+    * the short excursions: pairs of successive crossings of one surface (other surfaces'
+      crossings may lie between them) closer than :data:`ENTER` where the current layout
+      ``current`` (its crossings' ``(s, j)``) does not hold both, or than :data:`LEAVE` where it
+      does: such a pair is about to vanish at a tangency, where a held crossing would move like
+      the square root of the parameter and the layout's branch would turn back;
+    * one of two neighbouring crossings of different surfaces closer than :data:`NEAR_ENTER`
+      (:data:`NEAR_LEAVE` where the layout holds both): where two crossings pass each other
+      along a branch the piece between them would shrink to nothing and turn over, so the one
+      the layout does not hold (else the later one) is left inside an interval until they are
+      apart again. Its kink then lies within ``NEAR_ENTER`` of a mesh point.
+    """
     keep = list(found)
     held = [(s, j) for s, j in current]
 
@@ -181,17 +202,39 @@ def wanted(found, current) -> list[tuple[float, int]]:
     changed = True
     while changed and len(keep) >= 2:
         changed = False
+        pair = _closest_pair(keep)
+        if pair is not None:
+            a, b, gap = pair
+            if gap < (LEAVE if in_layout(keep[a]) and in_layout(keep[b]) else ENTER):
+                keep = [c for m, c in enumerate(keep) if m not in (a, b)]
+                changed = True
+                continue
         gaps = _cyclic_gaps(keep)
         for a in np.argsort(gaps):
             b = (a + 1) % len(keep)
-            if keep[a][1] != keep[b][1]:
+            if keep[a][1] == keep[b][1]:
                 continue
-            both = in_layout(keep[a]) and in_layout(keep[b])
-            if gaps[a] < (LEAVE if both else ENTER):
-                keep = [c for m, c in enumerate(keep) if m not in (a, b)]
+            if gaps[a] < (NEAR_LEAVE if in_layout(keep[a]) and in_layout(keep[b]) else NEAR_ENTER):
+                drop = a if (in_layout(keep[b]) and not in_layout(keep[a])) else b
+                keep = [c for m, c in enumerate(keep) if m != drop]
                 changed = True
                 break
     return keep
+
+
+def _closest_pair(keep):
+    """``(a, b, gap)``: the two cyclically successive crossings of one surface (other surfaces'
+    crossings may lie between them) with the shortest piece between them, or None."""
+    best = None
+    for j in {c[1] for c in keep}:
+        idx = [m for m, c in enumerate(keep) if c[1] == j]
+        if len(idx) < 2:
+            continue
+        gaps = _cyclic_gaps([keep[m] for m in idx])
+        q = int(np.argmin(gaps))
+        if best is None or gaps[q] < best[2]:
+            best = (idx[q], idx[(q + 1) % len(idx)], float(gaps[q]))
+    return best
 
 
 def same_layout(keep, current) -> bool:
