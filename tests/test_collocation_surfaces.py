@@ -6,6 +6,7 @@ checked against shooting (which steps exactly onto the surfaces; marked slow: ab
 
 import math
 
+import jax.numpy as jnp
 import numpy as np
 import pytest
 
@@ -79,6 +80,31 @@ def test_bad_crossings_are_input_errors():
     with pytest.raises(contin.InputError, match="switching surfaces"):
         contin.Collocation(ntst=40, crossings=((0, 0),)).compiled(
             contin.load_problem("hopf_normal_form"), "gmres")
+
+
+def test_layouts_with_as_many_crossings_share_one_compilation():
+    """The crossings' mesh indices are traced: a second layout with as many crossings reuses the
+    compiled functions, and its residual is that of a system built on its crossings."""
+    from contin.orbits import collocation_linear as lin
+
+    prob = contin.load_problem("hopf_deadband")
+    n, ntst, ncol = prob.n, 12, 4
+    a = contin.Collocation(ntst=ntst, ncol=ncol, crossings=((0, 0), (5, 0)))
+    b = contin.Collocation(ntst=ntst, ncol=ncol, crossings=((0, 0), (8, 0)))
+    fa, fb = a.compiled(prob, "gmres"), b.compiled(prob, "gmres")
+    assert fa is fb
+    rng = np.random.default_rng(3)
+    pvec = prob.param_vector()
+    y = np.r_[rng.normal(size=b.nodes * n), 6.0, 0.4]
+    u = jnp.asarray(np.r_[y, 0.3])
+    args = {"p": jnp.asarray(pvec), "k": 0, **b.reference_args(fb, y, pvec, n)}
+    static = lin.System(prob.f, n, ntst, ncol, prob.g_or_none, b.crossings)
+    np.testing.assert_allclose(np.asarray(fb["residual"](u, args)),
+                               np.asarray(static.residual(u, {**args, "mesh": jnp.asarray(b.tau)})),
+                               rtol=1e-13, atol=1e-13)
+    # and it differs from the first layout's (the marks do reach the residual)
+    args_a = {**args, "mesh": a._mesh_traced}
+    assert not np.allclose(np.asarray(fa["residual"](u, args_a)), np.asarray(fb["residual"](u, args)))
 
 
 @pytest.fixture(scope="module")

@@ -305,6 +305,10 @@ class Collocation(OrbitMethod):
 
     @functools.cached_property
     def _mesh_traced(self):
+        """The mesh argument of the compiled functions: the reference mesh, with the crossings'
+        mesh indices and surfaces where there are any (traced: one compilation per count)."""
+        if self.crossings:
+            return lin.traced_layout(self.tau, self.crossings, int(self.ntst))
         return jnp.asarray(self.tau)
 
     # -- compiled functions ----------------------------------------------------------------------
@@ -318,12 +322,12 @@ class Collocation(OrbitMethod):
         if self.crossings and max(j for _, j in self.crossings) >= len(problem.surface_names):
             raise InputError("Collocation: a crossing names a surface the problem does not have")
         dense = linear == "dense"
-        key = (self.name, self.ntst, self.ncol, self.steps, "dense" if dense else "condensed",
-               self.crossings or ())
+        c = len(self.crossings or ())
+        key = (self.name, self.ntst, self.ncol, self.steps, "dense" if dense else "condensed", c)
 
         def build():
             f, n, steps, ntst, ncol = problem.f, problem.n, self.steps, self.ntst, self.ncol
-            system = lin.System(f, n, ntst, ncol, g, self.crossings or ())
+            system = lin.System(f, n, ntst, ncol, g, c if c else ())
             label = (f"cycles-correct:{problem.name}:colloc{ntst}x{ncol}:"
                      f"{'dense' if dense else 'condensed'}:c{len(self.crossings or ())}")
             Q = 2 * ncol
@@ -423,7 +427,7 @@ class Collocation(OrbitMethod):
         start): per-state min and max, and per surface ``[max g, min g]`` (None without
         surfaces)."""
         lo, hi, ext = fns["poly_summary"](np.asarray(y, float), np.asarray(pvec, float),
-                                          self.tau)
+                                          self._mesh_traced)
         ext = np.asarray(ext)
         return np.stack([np.asarray(lo), np.asarray(hi)]), (ext if ext.size else None)
 
@@ -431,7 +435,7 @@ class Collocation(OrbitMethod):
         """The collocation orbit at ``steps + 1`` equally spaced times over one period."""
         s = np.linspace(0.0, 1.0, self.steps + 1)
         return np.asarray(fns["poly_at"](np.asarray(y, float), np.asarray(pvec, float),
-                                         self.tau, s))
+                                         self._mesh_traced, s))
 
     def relaid(self, problem, fns, y, pvec, n):
         """``(method, origin)``: the layout the orbit ``y`` needs where it differs from this
@@ -488,7 +492,7 @@ class Collocation(OrbitMethod):
         """``(P, S)`` of the periodic QR reduction at the orbit ``y`` (the phase reference is not
         involved)."""
         P, S = np.asarray(fns["pencil"](np.asarray(y, float), np.asarray(pvec, float),
-                                        self.tau))
+                                        self._mesh_traced))
         return P, S
 
     def multipliers(self, fns, J, y, pvec, n):

@@ -51,6 +51,17 @@ from .collocation_mesh import collocation_matrices
 BATCHED_MAX = 1024
 
 
+def traced_layout(tau, crossings, ntst: int) -> dict:
+    """The mesh argument of a :class:`System` built with a crossing count: the reference mesh
+    ``tau`` and the crossings ``((mesh index, surface), ...)`` as arrays (traced, so a new
+    layout with as many crossings needs no new compilation)."""
+    b = [int(q[0]) for q in crossings]
+    ends = np.array(b + [int(ntst)])
+    return {"tau": jnp.asarray(tau, float), "ends": jnp.asarray(ends),
+            "piece": jnp.asarray(np.repeat(np.arange(len(b)), np.diff(ends))),
+            "surf": jnp.asarray([int(q[1]) for q in crossings])}
+
+
 class System:
     """The collocation system for ``n`` states on ``ntst × ncol``; ``args`` of the residual:
     ``p`` (all parameters), ``k`` (the continued one), ``mesh`` (``ntst + 1``: the reference
@@ -62,7 +73,11 @@ class System:
     ``T``, each piece's mesh the reference mesh mapped affinely onto ``[σ_q, σ_{q+1}]``
     (``σ_1 = 0``, ``σ_{c+1} = 1``), and the rows ``g_{j_q}(x(σ_q)) = 0`` replace the integral
     phase condition (the first crossing at ``s = 0`` fixes the phase). Without crossings the
-    unknowns are ``(z, T, p)`` and the phase condition is AUTO's integral one."""
+    unknowns are ``(z, T, p)`` and the phase condition is AUTO's integral one.
+
+    ``crossings`` may also be just their count ``c``: then ``args["mesh"]`` must be a layout
+    (:func:`traced_layout`) that carries the mesh indices and surfaces as traced arrays, so one
+    compiled system serves every layout with ``c`` crossings."""
 
     def __init__(self, f, n: int, ntst: int, ncol: int, g=None, crossings=()):
         self.f, self.n, self.ntst, self.ncol = f, n, ntst, ncol
@@ -70,10 +85,13 @@ class System:
         _, w, L, D = collocation_matrices(ncol)
         self.w, self.L, self.D = jnp.asarray(w), jnp.asarray(L), jnp.asarray(D)
         self.g = g
-        self.crossings = tuple((int(b), int(j)) for b, j in crossings)
-        c = len(self.crossings)
+        if isinstance(crossings, (int, np.integer)):
+            self.crossings, c = None, int(crossings)
+        else:
+            self.crossings = tuple((int(b), int(j)) for b, j in crossings)
+            c = len(self.crossings)
         self.c = c
-        if c:
+        if c and self.crossings is not None:
             b = [q[0] for q in self.crossings]
             if b[0] != 0 or any(b2 <= b1 for b1, b2 in zip(b, b[1:])) or b[-1] >= ntst:
                 raise ValueError(f"crossings must start at mesh index 0 and increase: {b}")
@@ -87,9 +105,21 @@ class System:
         self.d = 2 + max(c - 1, 0)
 
     # -- the mesh as traced arrays ----------------------------------------------------------------
+    def marks(self, mesh):
+        """``(tau, ends, piece, surf)`` of a mesh argument: the reference mesh, the mesh index of
+        each crossing followed by ``ntst``, the piece of each interval and the crossings'
+        surfaces — from a :func:`traced_layout`, else the crossings given to the system."""
+        if isinstance(mesh, dict):
+            return mesh["tau"], mesh["ends"], mesh["piece"], mesh["surf"]
+        if self.c and self.crossings is None:
+            raise ValueError("this system knows only its crossing count: pass a traced layout")
+        return (mesh, getattr(self, "_ends", None), getattr(self, "_piece", None),
+                getattr(self, "_surf", None))
+
     def scales(self, mesh):
         """The scales ``√w`` of the nodes, from the reference mesh (fixed for a branch)."""
         ncol = self.ncol
+        mesh = self.marks(mesh)[0]
         h = jnp.diff(mesh)
         s = (mesh[:-1, None] + h[:, None] * jnp.arange(ncol)[None, :] / ncol).ravel()
         nxt = jnp.append(s[1:], 1.0)
@@ -103,17 +133,18 @@ class System:
 
     def actual_mesh(self, u, mesh):
         """The mesh of the orbit ``u``: the reference mesh, each piece mapped onto its ends."""
+        tau, ends, piece, _ = self.marks(mesh)
         if not self.c:
-            return mesh
+            return tau
         sig = self.sigma(u)
-        lo = mesh[self._ends[:-1]]
-        ratio = (sig[1:] - sig[:-1]) / (mesh[self._ends[1:]] - lo)
-        p = np.append(self._piece, self.c - 1)
-        return sig[p] + (mesh - lo[p]) * ratio[p]
+        lo = tau[ends[:-1]]
+        ratio = (sig[1:] - sig[:-1]) / (tau[ends[1:]] - lo)
+        p = jnp.append(piece, self.c - 1)
+        return sig[p] + (tau - lo[p]) * ratio[p]
 
     def geometry(self, mesh, u=None):
         """Interval widths ``h`` (of the orbit ``u``'s mesh when given) and the scales ``√w``."""
-        m = mesh if u is None else self.actual_mesh(u, mesh)
+        m = self.marks(mesh)[0] if u is None else self.actual_mesh(u, mesh)
         return jnp.diff(m), self.scales(mesh)
 
     def nodes(self, u, sq):
@@ -138,10 +169,11 @@ class System:
         if self.c:
             pvec = self.parameters(u, args)
             sq = self.scales(args["mesh"])
-            X = u[: self.N * self.n].reshape(self.N, self.n)[self._cross_nodes] \
-                / sq[self._cross_nodes][:, None]
+            _, ends, _, surf = self.marks(args["mesh"])
+            nodes = ends[:-1] * self.ncol
+            X = u[: self.N * self.n].reshape(self.N, self.n)[nodes] / sq[nodes][:, None]
             G = jax.vmap(lambda x: self.g(x, pvec))(X)
-            return G[jnp.arange(self.c), self._surf]
+            return G[jnp.arange(self.c), surf]
         h, sq = self.geometry(args["mesh"])
         xc, _ = self.at_points(self.nodes(u, sq), h)
         return jnp.einsum("j,c,jcn->", h, self.w, (xc - args["cx"]) * args["cdx"])[None]
