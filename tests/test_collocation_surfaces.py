@@ -73,6 +73,25 @@ def test_crossings_of_different_surfaces_about_to_pass_each_other_hold_one_mesh_
     assert cs.unchanged(G, a) and not cs.unchanged(G, b)
 
 
+def test_kinks_measure_the_jump_of_the_field_s_derivative():
+    """On the circle, f = (cos-like smooth part, max(y - 1/2, 0)): the second component kinks
+    where y crosses 1/2 (s = 1/12, 5/12), its slope jumping by 2π cos(π/6), and nothing kinks
+    where x crosses 1/2; each state is scaled by the range of f over the nodes."""
+    X, tau, ncol = _circle()
+    gfun = lambda P: np.stack([P[:, 0] - 0.5, P[:, 1] - 0.5], axis=1)
+    fv = lambda P: np.stack([P[:, 0], np.maximum(P[:, 1] - 0.5, 0.0)], axis=1)
+    found = cs.crossings_of(X, tau, ncol, gfun)
+    k = cs.kinks(X, tau, ncol, fv, found)
+    scale = np.ptp(fv(X)[:, 1])
+    expect = [2 * math.pi * math.cos(math.pi / 6) / scale if j == 1 else 0.0 for _, j in found]
+    np.testing.assert_allclose(k, expect, rtol=1e-5, atol=1e-4)
+    # of two crossings closer than NEAR_ENTER the milder kink leaves the layout, held or not
+    gap = 0.5 * (cs.NEAR_LEAVE + cs.NEAR_ENTER)
+    a = [(0.2, 0), (0.2 + gap, 1), (0.5, 0), (0.8, 1)]
+    assert cs.wanted(a, [], [5.0, 1.0, 5.0, 1.0]) == [(0.2, 0), (0.5, 0), (0.8, 1)]
+    assert cs.wanted(a, [], [1.0, 5.0, 1.0, 5.0]) == [(0.2 + gap, 1), (0.5, 0), (0.8, 1)]
+
+
 def test_bad_crossings_are_input_errors():
     for bad in (((1, 0),), ((0, 0), (0, 1)), ((0, 0), (40, 0)), (("a", 0),), ((0, -1),)):
         with pytest.raises(contin.InputError):

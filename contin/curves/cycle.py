@@ -277,6 +277,12 @@ class CycleCurve(Curve):
             return (Status.BOUND, f"the orbit at {self.param_name}={pt.u[-1]:.10g} leaves the "
                     f"range where the model is defined: {out}; the branch stops here rather than "
                     "extrapolate (extend the model's range, e.g. a wider contact table)")
+        # an orbit that needs a new layout (a contact begun or ended) is re-laid before its
+        # discretisation is judged: on the old layout its new excursion lies inside an interval
+        nxt = self.relayout(pt)
+        if nxt is not None:
+            self.pending = nxt
+            return (Status.COMPLETED, "the orbit's crossings of the switching surfaces changed")
         if _discretisation_error(pt) > 1e-2:
             if biggest > 1e4:
                 return (Status.DIVERGED, f"the monodromy matrix is ill-conditioned at "
@@ -286,10 +292,6 @@ class CycleCurve(Curve):
             return (Status.NEWTON_FAILED, f"the trivial Floquet multiplier is "
                     f"{pt.info['trivial_error']:.2e} away from 1: the discretisation is too "
                     f"coarse ({self.method.refine_hint})")
-        nxt = self.relayout(pt)
-        if nxt is not None:
-            self.pending = nxt
-            return (Status.COMPLETED, "the orbit's crossings of the switching surfaces changed")
         return None
 
     def _data(self, pt: Point) -> dict:

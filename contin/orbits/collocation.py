@@ -415,6 +415,7 @@ class Collocation(OrbitMethod):
             }
             if g is not None:
                 fns["g"] = jax.jit(jax.vmap(g, in_axes=(0, None)))
+                fns["fv"] = jax.jit(jax.vmap(f, in_axes=(0, None)))
                 fns["gdot"] = jax.jit(jax.vmap(lambda z, d, pvec: jax.jvp(
                     lambda w: g(w, pvec), (z,), (d,))[1], in_axes=(0, 0, None)))
             return fns
@@ -450,7 +451,8 @@ class Collocation(OrbitMethod):
         if balanced and cs.unchanged(cs.grid_values(X, tau, self.ncol, gfun)[1], current):
             return None
         found = cs.crossings_of(X, tau, self.ncol, gfun)
-        keep = cs.wanted(found, current)
+        keep = cs.wanted(found, current, cs.kinks(
+            X, tau, self.ncol, lambda pts: fns["fv"](np.asarray(pts, float), pv), found))
         if cs.same_layout(keep, current) and balanced:
             return None
         if not keep:

@@ -179,7 +179,24 @@ def _cyclic_gaps(found):
     return np.diff(np.append(s, s[0] + 1.0))          # piece after each crossing
 
 
-def wanted(found, current) -> list[tuple[float, int]]:
+def kinks(X, tau, ncol: int, fv, found, delta: float = 1e-7) -> np.ndarray:
+    """How sharp the orbit's kink is at each crossing ``found[q] = (s, j)``: the jump of
+    ``d f(x(s))/ds`` across it (one-sided differences ``delta`` apart on the collocation
+    polynomial), each state scaled by the range of ``f`` over the orbit; ``fv(points)`` is the
+    vector field at many points. A flange that starts a stiff spring kinks hard, a creep law that
+    changes formula smoothly hardly at all."""
+    if not found:
+        return np.zeros(0)
+    s = np.array([c[0] for c in found])
+    offs = np.array([-2.0, -1.0, 1.0, 2.0]) * delta
+    pts = evaluate(X, tau, ncol, (s[:, None] + offs[None, :]).ravel())[0]
+    F = np.asarray(fv(pts)).reshape(len(s), 4, -1)
+    scale = np.ptp(np.asarray(fv(np.asarray(X))), axis=0) + 1e-300
+    jump = ((F[:, 3] - F[:, 2]) - (F[:, 1] - F[:, 0])) / delta
+    return np.linalg.norm(jump / scale, axis=1)
+
+
+def wanted(found, current, strength=None) -> list[tuple[float, int]]:
     """The crossings the layout should hold: ``found`` (the orbit's, :func:`crossings_of`) less
 
     * the short excursions: pairs of successive crossings of one surface (other surfaces'
@@ -190,10 +207,13 @@ def wanted(found, current) -> list[tuple[float, int]]:
     * one of two neighbouring crossings of different surfaces closer than :data:`NEAR_ENTER`
       (:data:`NEAR_LEAVE` where the layout holds both): where two crossings pass each other
       along a branch the piece between them would shrink to nothing and turn over, so the one
-      the layout does not hold (else the later one) is left inside an interval until they are
-      apart again. Its kink then lies within ``NEAR_ENTER`` of a mesh point.
+      with the milder kink (``strength``, one value per crossing of ``found``: :func:`kinks`;
+      without it the one the layout does not hold, else the later one) is left inside an
+      interval until they are apart again. Its kink then lies within ``NEAR_ENTER`` of a mesh
+      point.
     """
     keep = list(found)
+    sharp = dict(zip(found, strength)) if strength is not None else None
     held = [(s, j) for s, j in current]
 
     def in_layout(c):
@@ -215,7 +235,10 @@ def wanted(found, current) -> list[tuple[float, int]]:
             if keep[a][1] == keep[b][1]:
                 continue
             if gaps[a] < (NEAR_LEAVE if in_layout(keep[a]) and in_layout(keep[b]) else NEAR_ENTER):
-                drop = a if (in_layout(keep[b]) and not in_layout(keep[a])) else b
+                if sharp is not None:
+                    drop = a if sharp[keep[a]] < sharp[keep[b]] else b
+                else:
+                    drop = a if (in_layout(keep[b]) and not in_layout(keep[a])) else b
                 keep = [c for m, c in enumerate(keep) if m != drop]
                 changed = True
                 break
