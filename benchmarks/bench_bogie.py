@@ -34,8 +34,9 @@ twice within one step counts as not crossed), so those points are defined only t
 
 Timings are wall times on whatever JAX backend is active; on a small shared machine they move by
 tens of percent with the load (``load_avg`` is recorded).  Usage: ``python
-benchmarks/bench_bogie.py [--cold-only] [--workdir DIR] [--steps N]``.  Prints a table, then
-exactly one JSON line.
+benchmarks/bench_bogie.py [--cold-only] [--workdir DIR] [-- OPTIONS]``, OPTIONS going to
+``contin po`` (``-- --method collocation --ntst 120``: the branch by collocation, which finds
+every point of ``REFERENCE`` but the two BPC).  Prints a table, then exactly one JSON line.
 """
 
 from __future__ import annotations

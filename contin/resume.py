@@ -68,6 +68,11 @@ def joined(old: Branch, new: Branch) -> Branch:
         sps.append(sp)
     relabel(sps)
     stats = dict(new.stats)
+    for key in ("corrector_calls", "rejected_steps", "seconds"):   # counts of the whole branch
+        a, b = old.stats.get(key), new.stats.get(key)
+        if isinstance(a, (int, float)) and isinstance(b, (int, float)):
+            stats[key] = a + b
+    stats["points"] = k + len(new)
     stats["resumed_at_point"] = k
     return Branch(new.kind, new.param, arrays, sps, problem=new._problem,
                   problem_name=new.problem_name, identity=new.identity, params=new.params,

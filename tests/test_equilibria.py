@@ -238,6 +238,9 @@ def test_checkpoint_and_resume_lose_nothing(tmp_path, lorenz_branches):
     assert h.params["r"] == pytest.approx(470 / 19, rel=1e-10)
     assert [sp.type for sp in full.special_points] == ["EP", "H", "EP"]
     assert np.all(np.diff(full.values[1:]) > 0)                # no duplicated or repeated points
+    # the statistics count the whole branch: both runs' corrector calls, every point
+    assert full.stats["points"] == len(full)
+    assert full.stats["corrector_calls"] >= part.stats["corrector_calls"] + len(full) - 14
     with pytest.raises(InputError, match="nothing to resume"):
         contin.equilibria("lorenz", "r", stop=30.0, resume=full)
     with pytest.raises(InputError, match="cannot resume"):
