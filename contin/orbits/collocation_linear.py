@@ -98,7 +98,6 @@ class System:
             ends = np.array(b + [ntst])
             self._piece = np.repeat(np.arange(c), np.diff(ends))          # piece of interval j
             self._ends = ends
-            self._cross_nodes = np.array(b) * ncol
             self._surf = np.array([q[1] for q in self.crossings])
         #: dense columns after the node values (T, σ_2..σ_c, p) and dense rows (crossings or the
         #: phase, then the engine's border)
