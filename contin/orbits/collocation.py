@@ -327,9 +327,9 @@ class Collocation(OrbitMethod):
 
         def build():
             f, n, steps, ntst, ncol = problem.f, problem.n, self.steps, self.ntst, self.ncol
-            system = lin.System(f, n, ntst, ncol, g, c if c else ())
+            system = lin.System(f, n, ntst, ncol, g, c)
             label = (f"cycles-correct:{problem.name}:colloc{ntst}x{ncol}:"
-                     f"{'dense' if dense else 'condensed'}:c{len(self.crossings or ())}")
+                     f"{'dense' if dense else 'condensed'}:c{c}")
             Q = 2 * ncol
             Ls, Ds = (jnp.asarray(a) for a in cm._lagrange(np.linspace(0.0, 1.0, ncol + 1),
                                                             np.linspace(0.0, 1.0, Q + 1)))
