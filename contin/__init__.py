@@ -23,13 +23,14 @@ from .errors import ContinError, InputError, NumericalError
 from .export_cache import enable_cache
 from .orbits import Collocation, OrbitMethod, Shooting
 from .problem import Problem, builtin_problems, load_problem
+from .sensitivity import Sensitivity, sensitivity
 from .status import Status
 from .workflows import analyze, hopf_type
 
 __all__ = [
     "Branch", "Collocation", "ContinError", "InputError", "NumericalError", "OrbitMethod", "Problem",
-    "Settings", "Shooting", "SpecialPoint", "Status", "analyze", "builtin_problems", "cycles",
+    "Sensitivity", "Settings", "Shooting", "SpecialPoint", "Status", "analyze", "builtin_problems", "cycles",
     "cycles_from_orbit", "enable_cache", "equilibria",
-    "fold_curve", "hopf_curve", "hopf_type", "lpc_curve", "load", "load_problem",
+    "fold_curve", "hopf_curve", "hopf_type", "lpc_curve", "load", "load_problem", "sensitivity",
     "require_x64",
 ]

@@ -3,7 +3,7 @@ interrupted; the message on stderr says what failed and what to try. ``--json`` 
 JSON object on stdout; progress and logs go to stderr.
 
 One module per group of subcommands: :mod:`.branches` (eq, po, curves), :mod:`.workflows`
-(analyze, hopf-type), :mod:`.simulation` (simulate, sweep, scan), :mod:`.files` (plot, info,
+(analyze, hopf-type), :mod:`.design` (sensitivity), :mod:`.simulation` (simulate, sweep, scan), :mod:`.files` (plot, info,
 problems); :mod:`.common` holds the app, the error mapping and the option parsing they share.
 """
 
@@ -13,7 +13,7 @@ import sys
 
 import typer
 
-from . import branches, files, simulation, workflows  # noqa: F401  (register the subcommands)
+from . import branches, design, files, simulation, workflows  # noqa: F401  (register the subcommands)
 from .common import _fail, app, exit_code_for  # noqa: F401
 
 def _show_warning(message, category, filename, lineno, file=None, line=None):
