@@ -355,9 +355,9 @@ def _cycle(problem, sp, method, typ, pvec, k, v):
 
         return DefiningSystem(key, G, np.concatenate([y0, w, [v]]), pvec, a, {},
                               {"period": n})
-    M = np.asarray(fns["M"](jnp.asarray(x0), T, pv))
     if typ == "BPC":
-        return _bpc(problem, sp, R, M_dot, fns, key, a, y0, M, v)
+        return _bpc(problem, sp, method, R, M_dot, fns, key, a, y0, v)
+    M = np.asarray(fns["M"](jnp.asarray(x0), T, pv))
     if typ == "PD":
         q, c = ds.eigenvector(M, -1.0)
         a["c"] = jnp.asarray(c)
@@ -391,15 +391,19 @@ def _cycle(problem, sp, method, typ, pvec, k, v):
     return DefiningSystem(key, G, z, pvec, a, {}, {"period": n, "theta": 3 * n + 1})
 
 
-def _bpc(problem, sp, R, M_dot, fns, key, a, y0, M, v):
+def _bpc(problem, sp, method, R, M_dot, fns, key, a, y0, v):
     """A pitchfork of cycles forced by the symmetry ``S``: for a cycle in ``Fix S`` (``S x(t) =
     x(t)``) a multiplier +1 of ``M`` on the antisymmetric subspace (``B`` its basis, ``q = B r``);
-    for a cycle with ``x(t + T/2) = S x(t)`` a multiplier −1 of the half-period map ``S M½``."""
+    for a cycle with ``x(t + T/2) = S x(t)`` a multiplier −1 of the half-period map ``S M½``.
+    ``R_y`` is singular there (the symmetry-breaking direction), so the rows that keep the orbit
+    symmetric are added (``Bᵀ x0 = 0``, or ``S φ(x0, T/2) = x0``) and the system is solved in
+    least squares: consistent, because the parameters keep the symmetry."""
     n, S = problem.n, problem.symmetry
     if S is None:
         raise InputError(f"{sp.label}: a branch point of cycles persists under parameter changes "
                          "only when a symmetry forces it; this problem declares none (symmetry=)")
     x0, T, pv = y0[:n], y0[n], jnp.asarray(sp_pvec(sp, problem))
+    M = np.asarray(fns["M"](jnp.asarray(x0), T, pv))
     size = 1.0 + float(np.max(np.abs(x0)))
     if float(np.max(np.abs(S @ x0 - x0))) < 1e-8 * size:
         w, V = np.linalg.eig(S)
@@ -412,16 +416,18 @@ def _bpc(problem, sp, R, M_dot, fns, key, a, y0, M, v):
             y, r = z[:n + 1], z[n + 1:-1]
             q = a["B"] @ r
             return jnp.concatenate([R(y, pp, a), a["B"].T @ (M_dot(y, pp, q) - q),
-                                    (a["c"] @ r - 1.0)[None]])
+                                    (a["c"] @ r - 1.0)[None], a["B"].T @ y[:n]])
 
         return DefiningSystem(key + ("fixed",), G, np.concatenate([y0, r.real, [v]]),
-                              np.asarray(pv), a, {}, {"period": n})
+                              np.asarray(pv), a, {}, {"period": n}, least_squares=True)
     x_half = np.asarray(fns["half"](jnp.asarray(x0), T, pv))
     if float(np.max(np.abs(S @ x_half - x0))) > 1e-6 * size:
         raise InputError(f"{sp.label}: the cycle is not symmetric (neither S x(t) = x(t) nor "
                          "x(t + T/2) = S x(t)), so this branch point is not forced by the symmetry "
                          "and has no sensitivity")
     Mh = S @ np.asarray(fns["Mhalf"](jnp.asarray(x0), T, pv))
+    P = _period_map(problem, method)
+    half = lambda y, pp: P(y[:n], y[n], pp, 2)  # noqa: E731
     q, c = ds.eigenvector(Mh, -1.0)
     a.update(c=jnp.asarray(c), S=jnp.asarray(S))
 
@@ -429,10 +435,10 @@ def _bpc(problem, sp, R, M_dot, fns, key, a, y0, M, v):
         pp = _with(p, a["k"], z[-1:])
         y, q = z[:n + 1], z[n + 1:2 * n + 1]
         return jnp.concatenate([R(y, pp, a), a["S"] @ M_dot(y, pp, q, 2) + q,
-                                (a["c"] @ q - 1.0)[None]])
+                                (a["c"] @ q - 1.0)[None], a["S"] @ half(y, pp) - y[:n]])
 
     return DefiningSystem(key + ("half",), G, np.concatenate([y0, q.real, [v]]),
-                          np.asarray(pv), a, {}, {"period": n})
+                          np.asarray(pv), a, {}, {"period": n}, least_squares=True)
 
 
 def sp_pvec(sp, problem) -> np.ndarray:
