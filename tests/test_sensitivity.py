@@ -294,3 +294,55 @@ def test_cli_sensitivity_table_json_and_figure(tmp_path):
     assert r.exit_code == 2 and "unknown parameter 'kx'" in r.output
     r = runner.invoke(app, ["sensitivity", f"{eq}:H1", "--figure", str(tmp_path / "t.txt")])
     assert r.exit_code == 2
+
+
+# -- critical speeds as differentiable functions -------------------------------------------------------
+def test_critical_speed_is_differentiable_analytic_brusselator():
+    """With B as the "speed": B_H = 1 + A² (supercritical, so linear = nonlinear), d/dA = 2A by
+    jax.grad, jax.jacfwd and under jax.jit."""
+    import jax
+
+    from contin.critical_speed import critical_speed
+
+    prob = contin.load_problem("brusselator")
+    f = lambda A, kind="linear": critical_speed(prob, {"A": A}, kind, param="B", stop=4.0)  # noqa
+    assert float(f(1.3)) == pytest.approx(1 + 1.3**2, rel=1e-12)
+    assert float(f(1.3, "nonlinear")) == pytest.approx(1 + 1.3**2, rel=1e-12)
+    assert float(jax.grad(f)(1.3)) == pytest.approx(2.6, rel=1e-10)
+    assert float(jax.jacfwd(f)(1.2)) == pytest.approx(2.4, rel=1e-10)
+    assert float(jax.jit(jax.grad(f))(1.1)) == pytest.approx(2.2, rel=1e-10)
+    assert float(jax.jit(f)(1.1)) == pytest.approx(1 + 1.1**2, rel=1e-12)
+
+
+def test_critical_speeds_of_the_wheelset_and_their_gradients():
+    """Linear: the first Hopf point, its gradient against Richardson differences of the function
+    itself (each value a new continuation). Nonlinear (subcritical Hopf): the fold of cycles, its
+    gradient against a central difference. No Hopf point below stop: an error, or inf."""
+    import jax
+
+    from contin.critical_speed import critical_speed
+    from contin.errors import NumericalError
+
+    prob = contin.load_problem("aki_wheelset")
+    lin = lambda p: critical_speed(prob, p)  # noqa: E731
+    p0 = {"kx": 1e7, "ky": 5e6}
+    assert float(lin(p0)) == pytest.approx(340.5454764, rel=1e-9)
+    g = jax.grad(lin)(p0)
+    for k in p0:
+        fd = richardson(lambda x, k=k: float(lin({**p0, k: x})), p0[k])
+        assert float(g[k]) == pytest.approx(float(fd), rel=1e-5), k
+    J = jax.jacfwd(lin)(p0)
+    assert all(float(J[k]) == pytest.approx(float(g[k]), rel=1e-12) for k in p0)
+    nl = lambda kx: critical_speed(prob, {"kx": kx}, "nonlinear")  # noqa: E731
+    v_lpc = float(nl(1e7))
+    assert v_lpc == pytest.approx(219.6738973, rel=1e-8) and v_lpc < float(lin(p0))
+    h = 1e4
+    fd = (float(nl(1e7 + h)) - float(nl(1e7 - h))) / (2 * h)
+    assert float(jax.grad(nl)(1e7)) == pytest.approx(fd, rel=1e-4)
+    with pytest.raises(NumericalError, match="no Hopf point"):
+        critical_speed(prob, {"kx": 2e7})
+    assert math.isinf(float(critical_speed(prob, {"kx": 2e7}, missing="inf")))
+    with pytest.raises(InputError, match="kind"):
+        critical_speed(prob, {"kx": 1e7}, "quadratic")
+    with pytest.raises(InputError, match="unknown"):
+        critical_speed(prob, {"kz": 1e7})
