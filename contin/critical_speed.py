@@ -169,7 +169,9 @@ def locator(problem, names, kind: str = "linear", *, param: str = "v", stop: flo
             missing: str = "raise") -> _Locator:
     """The host locator behind :func:`critical_speed` for these settings (shared by every call
     with them: its ``evaluations`` count, its cache and its warm start)."""
-    key = ("critical-speed", tuple(sorted(names)), kind, param, float(stop), missing)
+    # the defaults are part of the key: problems made by with_params share one cache
+    key = ("critical-speed", tuple(sorted(names)), kind, param, float(stop), missing,
+           tuple(float(v) for v in problem.param_vector()))
     loc = problem.cached(key, lambda: _Locator(problem, sorted(names), kind, param, stop, missing))
     loc.key = key
     return loc

@@ -35,8 +35,10 @@ class Status(enum.StrEnum):
 
 #: every status, as the strings files and JSON carry
 STATUSES = tuple(s.value for s in Status)
-#: the numerical failures
-FAILED = (Status.NEWTON_FAILED.value, Status.DIVERGED.value)
+#: how an optimiser (contin.design) ends: converged and max_evaluations exit 0, infeasible 1
+OPTIMISER_STATUSES = ("converged", "infeasible", "max_evaluations")
+#: the numerical failures (an infeasible design among them)
+FAILED = (Status.NEWTON_FAILED.value, Status.DIVERGED.value, "infeasible")
 
 
 def status_of(text: str) -> Status:

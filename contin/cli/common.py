@@ -345,16 +345,24 @@ def _state_vector(prob, x):
     return vec
 
 
-def _parse_over(text: str):
+def _parse_over(text: str, option: str = "--over"):
+    """``NAME=LO:HI`` (the range grammar without a count: the curves choose their own steps)."""
     from ..errors import InputError
 
+    name, eq, rng = text.partition("=")
+    parts = rng.split(":")
+    form = f"{option} {text!r}: expected NAME=LO:HI, e.g. kx=1e6:1e9"
+    if not eq or not name.strip() or len(parts) not in (2, 3):
+        raise InputError(form)
+    if len(parts) == 3:
+        raise InputError(f"{option} {text!r}: no :N here (contin chooses the steps); "
+                         "write NAME=LO:HI")
     try:
-        name, rng = text.split("=", 1)
-        lo, hi = (float(v) for v in rng.split(":"))
+        lo, hi = (float(v) for v in parts)
     except ValueError:
-        raise InputError(f"--over {text!r}: expected NAME=LO:HI, e.g. kx=1e6:1e9") from None
+        raise InputError(form) from None
     if not (math.isfinite(lo) and math.isfinite(hi)) or lo == hi:
-        raise InputError(f"--over {text!r}: LO and HI must be finite and different")
+        raise InputError(f"{option} {text!r}: LO and HI must be finite and different")
     return name.strip(), min(lo, hi), max(lo, hi)
 
 

@@ -1,15 +1,17 @@
 """``contin sensitivity``: exact derivatives of a saved special point (:mod:`contin.sensitivity`)
-as a table sorted by elasticity, one JSON object with ``--json``, and a tornado figure."""
+as a table sorted by elasticity, one JSON object with ``--json``, and a tornado figure;
+``contin design``: the suspension optimiser (:mod:`contin.design`)."""
 
 from __future__ import annotations
 
 import json
-from typing import Optional
+from typing import List, Optional
 
 import typer
 
-from .common import (JSON_OPTION, QUIET_OPTION, VERBOSE_OPTION, _PROBLEM_OPTION, _TRUST_OPTION,
-                     _console, _enable_cache, _guard, _load_start, app, examples)
+from .common import (JSON_OPTION, QUIET_OPTION, SET_OPTION, VERBOSE_OPTION, _PROBLEM_OPTION,
+                     _TRUST_OPTION, _console, _enable_cache, _guard, _load_start, _parse_over,
+                     _parse_range, _parse_sets, app, examples, exit_code_for)
 
 
 def _fmt(v) -> str:
@@ -87,3 +89,103 @@ def _print(d, figure, quiet: bool) -> None:
                       f"{' ' + u if u else ''})")
     if figure and not quiet:
         console.print(f"figure: {figure}")
+
+
+@app.command("design", epilog=examples(
+    "contin design aki_wheelset --vary kx=1e6:1e7 --require supercritical",
+    "contin design aki_wheelset --vary kx=1e6:1e7 --vary ky=1e6:1e7 --require supercritical "
+    "--json",
+    "contin design aki_wheelset --vary kx=1e6:1e7 --over gamma=0.1:0.3:3 --require supercritical"))
+@_guard
+def design_cmd(
+    problem: str = typer.Argument("aki_wheelset", help="problem (default: the seed wheelset)"),
+    maximize: str = typer.Option("critical-speed", "--maximize", help="critical-speed (the "
+                                 "first Hopf point) or nonlinear-critical-speed (the lowest "
+                                 "speed with a stable hunting cycle)"),
+    vary: List[str] = typer.Option(..., "--vary", help="a design parameter and its bounds, "
+                                   "NAME=LO:HI in SI units (repeatable)"),
+    require: Optional[str] = typer.Option(None, "--require", help="supercritical: the Hopf "
+                                          "point must be supercritical (l1 <= -margin)"),
+    margin: float = typer.Option(0.0, "--margin", help="required l1 s^2 <= -margin "
+                                 "(dimensionless; s = --state-scale)"),
+    state_scale: float = typer.Option(1.0, "--state-scale", help="the state scale s that "
+                                      "makes l1 dimensionless (l1 s^2)"),
+    over: Optional[str] = typer.Option(None, "--over", help="robust design: maximise the "
+                                       "smallest critical speed over NAME=LO:HI:N"),
+    start: Optional[List[str]] = typer.Option(None, "--start", help="NAME=VALUE: where the "
+                                              "search starts (default: the middle of the box)"),
+    param: str = typer.Option("v", "--param", "-p", help="the speed parameter"),
+    stop: float = typer.Option(400.0, "--stop", help="highest speed searched for the Hopf "
+                               "point"),
+    max_evaluations: int = typer.Option(100, "--max-evaluations", help="evaluations allowed"),
+    set_: Optional[List[str]] = SET_OPTION,
+    out: Optional[str] = typer.Option(None, "-o", "--output", help="the result as HDF5 (.h5)"),
+    figure: Optional[str] = typer.Option(None, "--figure", help="the search and the design "
+                                         "chart (.png, .pdf, .svg)"),
+    as_json: bool = JSON_OPTION,
+    quiet: bool = QUIET_OPTION,
+    verbose: bool = VERBOSE_OPTION,
+):
+    """Optimise the suspension: the largest linear (or nonlinear) critical speed over the box of
+    --vary, with exact gradients (SLSQP), optionally requiring a supercritical Hopf point (no
+    hunting below the critical speed). Reports the optimum, the active constraints (a bound, or
+    the Bautin point where l1 = 0), the critical speeds there and the search."""
+    from ..design import design
+    from ..errors import InputError
+    from ..io import check_output
+    from ..plot_common import check_figure
+    from ..problem import load_problem
+
+    if out:
+        check_output(out)
+    check_figure(figure)
+    _enable_cache()
+    box = {}
+    for text in vary:
+        name, lo, hi = _parse_over(text, "--vary")
+        if name in box:
+            raise InputError(f"--vary {name} is given twice")
+        box[name] = (lo, hi)
+    over_spec = None
+    if over:
+        name, values = _parse_range(over, "--over")
+        over_spec = {name: (float(values[0]), float(values[-1]), len(values))}
+    prob = load_problem(problem).with_params(**_parse_sets(set_))
+    res = design(prob, maximize.replace("-", "_"), box, require=require or (),
+                 start=_parse_sets(start) or None, over=over_spec, param=param, stop=stop,
+                 margin=margin, state_scale=state_scale, max_evaluations=max_evaluations,
+                 figure=figure, output=out)
+    if as_json:
+        print(json.dumps(res.to_dict()))
+    else:
+        _print_design(res, quiet)
+    raise typer.Exit(exit_code_for(res.status))
+
+
+def _print_design(res, quiet: bool) -> None:
+    from ..units import unit
+
+    console = _console()
+    u = res.units
+    sp = unit(u, res.param)
+    console.print(f"{res.problem}: {res.status} after {res.evaluations} evaluations")
+    for k, v in res.optimum.items():
+        console.print(f"  optimum {k} = {v:.8g} {unit(u, k)}".rstrip())
+    console.print(f"  linear critical speed {res.critical_speeds['linear']:.6g} {sp}".rstrip())
+    if "nonlinear" in res.critical_speeds:
+        console.print(f"  nonlinear critical speed {res.critical_speeds['nonlinear']:.6g} "
+                      f"{sp}".rstrip())
+    at_bautin = any(a.startswith("supercritical") for a in res.active)
+    kind = ("the Bautin point: the requirement is active" if at_bautin else
+            "supercritical" if res.l1 < 0 else "subcritical")
+    console.print(f"  l1 = {res.l1:.4g} ({kind})")
+    if res.active_member:
+        console.print("  the slowest member: " + ", ".join(f"{k} = {v:g}" for k, v in
+                                                             res.active_member.items()))
+    console.print("  active: " + ("; ".join(res.active) if res.active else "none (an interior "
+                                                                            "optimum)"))
+    if not quiet:
+        if res.file:
+            console.print(f"file: {res.file}")
+        if res.figure:
+            console.print(f"figure: {res.figure}")

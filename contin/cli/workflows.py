@@ -4,34 +4,13 @@ command line (tables and sentences on stdout, or one JSON object with ``--json``
 from __future__ import annotations
 
 import json
-import math
 from typing import List, Optional
 
 import typer
 
 from .common import (JSON_OPTION, QUIET_OPTION, SET_OPTION, VERBOSE_OPTION, app, _console,
-                     _enable_cache, _err, examples, exit_code_for, _guard, _parse_sets)
-
-
-def _parse_over(text: str, option: str = "--over"):
-    """``NAME=LO:HI`` (the range grammar without a count: the curves choose their own steps)."""
-    from ..errors import InputError
-
-    name, eq, rng = text.partition("=")
-    parts = rng.split(":")
-    form = f"{option} {text!r}: expected NAME=LO:HI, e.g. kx=1e6:1e9"
-    if not eq or not name.strip() or len(parts) not in (2, 3):
-        raise InputError(form)
-    if len(parts) == 3:
-        raise InputError(f"{option} {text!r}: no :N here (the curves choose their own steps); "
-                         "write NAME=LO:HI")
-    try:
-        lo, hi = (float(v) for v in parts)
-    except ValueError:
-        raise InputError(form) from None
-    if not (math.isfinite(lo) and math.isfinite(hi)) or lo == hi:
-        raise InputError(f"{option} {text!r}: LO and HI must be finite and different")
-    return name.strip(), min(lo, hi), max(lo, hi)
+                     _enable_cache, _err, examples, exit_code_for, _guard, _parse_over,
+                     _parse_sets)
 
 
 @app.command("hopf-type", epilog=examples(
