@@ -110,7 +110,7 @@ class _Locator:
         sp, _ = self._point(vec)
         if sp is None:
             return np.zeros(len(self.names))
-        d = sensitivity(sp, wrt=list(self.names), problem=sp.problem)
+        d = sensitivity(sp, wrt=list(self.names), problem=sp.problem, l1=False)
         return np.array([d[self.param][k] for k in self.names], dtype=np.float64)
 
 

@@ -50,6 +50,7 @@ class DesignResult:
     evaluations: int
     history: list
     vary: dict
+    require: list = dataclasses.field(default_factory=list)
     over: dict | None = None
     active_member: dict | None = None
     units: dict = dataclasses.field(default_factory=dict)
@@ -61,7 +62,7 @@ class DesignResult:
 
         return _jsonable({k: getattr(self, k) for k in (
             "status", "message", "problem", "maximize", "param", "optimum", "objective",
-            "critical_speeds", "l1", "active", "evaluations", "history", "vary", "over",
+            "critical_speeds", "l1", "active", "evaluations", "history", "vary", "require", "over",
             "active_member", "units", "file", "figure")})
 
     def save(self, path: str) -> str:
@@ -102,6 +103,7 @@ class _Evaluator:
         self.members = members          # [{name: value}] of the robust design ({} if none)
         self.memo = {}
         self.history = []
+        self.needs_l1 = False
 
     def __call__(self, p):
         key = tuple(float(v) for v in p)
@@ -109,8 +111,8 @@ class _Evaluator:
             self.memo[key] = [self._one(p, m) for m in self.members]
             best = self.memo[key]
             row = dict(zip(self.names, key))
-            row.update(linear=min(e["linear"] for e in best),
-                       l1=max(e["l1"] for e in best),
+            l1s = [e["l1"] for e in best if e["l1"] is not None]
+            row.update(linear=min(e["linear"] for e in best), l1=max(l1s) if l1s else None,
                        objective=min(e["objective"] for e in best))
             if self.kind == "nonlinear":
                 row["nonlinear"] = min(e["nonlinear"] for e in best)
@@ -123,21 +125,31 @@ class _Evaluator:
 
         prob = self.problem.with_params(**member) if member else self.problem
         loc = locator(prob, self.names, "linear", param=self.param, stop=self.stop)
-        loc.value(np.asarray(p))   # raises a clear error where no Hopf point is found
+        try:
+            loc.value(np.asarray(p))
+        except NumericalError as e:
+            at = ", ".join(f"{k} = {v:.6g}" for k, v in zip(self.names, p))
+            raise NumericalError(f"design: at {at}{''.join(f', {k} = {v:g}' for k, v in member.items())}: "
+                                 f"{e}; raise stop (--stop) or narrow the box") from None
         hopf, _ = loc._point(np.asarray(p))
-        s = sensitivity(hopf, wrt=list(self.names), problem=hopf.problem)
-        if s.values.get("l1") is None:
-            raise NumericalError(f"l1 is undefined at {dict(zip(self.names, p))}")
+        s = sensitivity(hopf, wrt=list(self.names), problem=hopf.problem, l1=self.needs_l1)
         out = {"linear": s.values[self.param], "g_linear": np.array([s[self.param][k]
                                                                      for k in self.names]),
-               "l1": s.values["l1"], "g_l1": np.array([s["l1"][k] for k in self.names])}
+               "l1": hopf.data.get("l1"), "g_l1": None}
+        if "l1" in s.values:
+            out["l1"], out["g_l1"] = s.values["l1"], np.array([s["l1"][k] for k in self.names])
+        elif self.needs_l1 and out["l1"] is None:
+            raise NumericalError(
+                f"l1 is undefined at the Hopf point for {dict(zip(self.names, p))} "
+                f"({hopf.data.get('reason', 'the field is not three times differentiable')}): "
+                "the Hopf type cannot be required there")
         if self.kind == "nonlinear":
             nl = locator(prob, self.names, "nonlinear", param=self.param, stop=self.stop)
             point, _ = nl._point(np.asarray(p))
             if point.type == "H":
                 out["nonlinear"], out["g_nonlinear"] = out["linear"], out["g_linear"]
             else:
-                sn = sensitivity(point, wrt=list(self.names), problem=point.problem)
+                sn = sensitivity(point, wrt=list(self.names), problem=point.problem, l1=False)
                 out["nonlinear"] = sn.values[self.param]
                 out["g_nonlinear"] = np.array([sn[self.param][k] for k in self.names])
         out["objective"] = out[self.kind]
@@ -237,11 +249,13 @@ def design(problem, maximize: str = "critical_speed", vary: dict | None = None,
                     raise InputError(f"design: start {k}={v:g} is outside [{lo[i]:g}, {hi[i]:g}]")
                 u0[i] = (v - lo[i]) / (hi[i] - lo[i])
     ev = _Evaluator(problem, names, kind, param, stop, members)
+    ev.needs_l1 = "supercritical" in require
     span = hi - lo
     to_p = lambda u: lo + np.clip(u, 0.0, 1.0) * span  # noqa: E731
     first = ev(to_p(u0))
     v_scale = max(abs(min(e["objective"] for e in first)), 1e-300)
-    l1_scale = max(abs(max(e["l1"] for e in first)) * state_scale**2, 1e-12)
+    l1s = [e["l1"] for e in first if e["l1"] is not None]
+    l1_scale = max(abs(max(l1s)) * state_scale**2, 1e-12) if l1s else 1.0
     robust = len(members) > 1
     supercritical = "supercritical" in require
 
@@ -315,7 +329,8 @@ def design(problem, maximize: str = "critical_speed", vary: dict | None = None,
     p = to_p(u)
     at = ev(p)
     worst = int(np.argmin([e["objective"] for e in at]))
-    l1 = max(e["l1"] for e in at)
+    l1s = [e["l1"] for e in at if e["l1"] is not None]
+    l1 = max(l1s) if l1s else None
     feasible = (not supercritical) or l1 * state_scale**2 + margin <= 1e-8 * l1_scale
     if not feasible and status == "converged":
         status = "infeasible"
@@ -345,9 +360,9 @@ def design(problem, maximize: str = "critical_speed", vary: dict | None = None,
     result = DesignResult(
         status=status, message=message, problem=problem.name, maximize=maximize, param=param,
         optimum={k: float(v) for k, v in zip(names, p)}, objective=float(at[worst]["objective"]),
-        critical_speeds=speeds, l1=float(l1), active=active, evaluations=evaluations(),
+        critical_speeds=speeds, l1=None if l1 is None else float(l1), active=active, evaluations=evaluations(),
         history=ev.history, vary={k: [float(a), float(b)] for k, a, b in zip(names, lo, hi)},
-        over=over_info, units=units,
+        require=list(require), over=over_info, units=units,
         active_member=({over_info["param"]: over_info["values"][worst]} if robust else None))
     if output:
         result.save(output)

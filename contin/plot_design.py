@@ -61,6 +61,36 @@ def _type_spans(xs, l1):
     return spans
 
 
+def _bautin_contour(ax, result, problem, stop, a, b, n: int = 9):
+    """The Hopf type on an ``n × n`` grid of the design plane (the other varied parameters at
+    their optimum): subcritical shaded, the Bautin curve l1 = 0 drawn."""
+    from .critical_speed import locator
+
+    names = list(result.vary)
+    L = locator(problem, names, "linear", param=result.param, stop=stop)
+    xa, xb = np.linspace(*result.vary[a], n), np.linspace(*result.vary[b], n)
+    l1 = np.full((n, n), np.nan)
+    for i, vb in enumerate(xb):
+        for j, va in enumerate(xa):
+            p = dict(result.optimum, **{a: va, b: vb})
+            try:
+                h, _ = L._point(np.array([p[k] for k in names]))
+            except ContinError:
+                continue
+            if h is not None and h.data.get("l1") is not None:
+                l1[i, j] = h.data["l1"]
+    if np.any(l1 > 0):
+        ax.contourf(xa, xb, np.where(np.isfinite(l1), l1, np.nan), levels=[0, np.inf],
+                    colors=["tab:red"], alpha=0.12)
+    if np.any(np.isnan(l1)):
+        ax.contourf(xa, xb, np.isnan(l1).astype(float), levels=[0.5, 1.5], colors=["0.85"])
+        u = result.units.get(result.param, "")
+        ax.plot([], [], "s", color="0.85", label=f"no Hopf point below {stop:g} {u}".rstrip())
+    if np.any(l1 > 0) and np.any(l1 < 0):
+        ax.contour(xa, xb, l1, levels=[0.0], colors=["tab:red"], linewidths=1.2)
+        ax.plot([], [], "-", color="tab:red", label="l1 = 0 (Bautin); shaded: subcritical")
+
+
 def design_figure(result, problem, path: str | None, stop: float = 400.0):
     plt = pyplot()
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11.5, 4.4))
@@ -102,6 +132,8 @@ def design_figure(result, problem, path: str | None, stop: float = 400.0):
         ax2.plot(pa, pb, "-", color="0.6", lw=0.8)
         ax2.plot([pa[0]], [pb[0]], "ks", ms=7, label="start")
         ax2.plot([result.optimum[a]], [result.optimum[b]], "k*", ms=13, label="optimum")
+        if "supercritical" in result.require and not result.over:
+            _bautin_contour(ax2, result, problem, stop, a, b)
         ax2.set_xlim(*result.vary[a])
         ax2.set_ylim(*result.vary[b])
         ax2.set_xlabel(label(a, u))

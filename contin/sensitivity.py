@@ -240,7 +240,7 @@ def _symmetric_bp(problem, x, pvec, k, v, label):
                                least_squares=True)
 
 
-def _hopf(problem, x, pvec, k, v, omega):
+def _hopf(problem, x, pvec, k, v, omega, with_l1: bool = True):
     n = problem.n
     A = _jacobian(problem, x, pvec)
     q, c = ds.eigenvector(A, 1j * omega)
@@ -257,9 +257,12 @@ def _hopf(problem, x, pvec, k, v, omega):
         return c1.real / z[3 * n]
 
     z = np.concatenate([x, q.real, q.imag, [omega, v]])
+    quantities = {"omega": 3 * n}
+    if with_l1:   # not where l1 is undefined (a field that is not C³ at the point)
+        quantities["l1"] = l1
     return DefiningSystem(("H",), G, z, pvec,
                           {"k": jnp.asarray([k]), "c": jnp.asarray(c), "border": borders},
-                          {}, {"omega": 3 * n, "l1": l1})
+                          {}, quantities)
 
 
 def _gh(problem, x, pvec, ks, vs, omega):
@@ -485,7 +488,8 @@ def defining_system(sp, problem=None) -> DefiningSystem:
         omega = sp.data.get("omega")
         if not omega:
             raise InputError(f"{sp.label}: a Hopf point needs its frequency omega")
-        s = _hopf(problem, x, pvec, ks[0], vs[0], float(omega))
+        s = _hopf(problem, x, pvec, ks[0], vs[0], float(omega),
+                  with_l1=sp.data.get("l1") is not None or "l1" not in sp.data)
     elif sp.type == "GH":
         s = _gh(problem, x, pvec, ks, vs, float(sp.data["omega"]))
     elif sp.type == "BT":
@@ -519,12 +523,15 @@ def _wrt(problem, wrt, critical, label) -> list:
     return out
 
 
-def sensitivity(sp, wrt: Iterable[str] | str | None = None, *, problem=None) -> Sensitivity:
+def sensitivity(sp, wrt: Iterable[str] | str | None = None, *, problem=None,
+                l1: bool = True) -> Sensitivity:
     """Exact derivatives of the special point ``sp`` (H, LP, BP; LPC, PD, NS, BPC; GH, BT) with
     respect to the parameters ``wrt`` (default: every parameter not continued), by the implicit
     function theorem on its defining system. ``d = sensitivity(h); d["v"]["kx"]`` is ``dv_H/dk_x``
     in the problem's units (m/s per N/m); ``d["omega"]``, ``d["l1"]`` at H, ``d["period"]`` on
-    cycle points, ``d["theta"]`` at NS; ``d.elasticities``; ``d.to_dict()`` is the JSON form."""
+    cycle points, ``d["theta"]`` at NS; ``d.elasticities``; ``d.to_dict()`` is the JSON form.
+    ``l1=False`` leaves out l1 at H: its fourth derivatives are most of the cost on a large
+    model (the bogie's compile, 150 s of 160)."""
     from .branch import SpecialPoint
 
     if not isinstance(sp, SpecialPoint):
@@ -532,6 +539,8 @@ def sensitivity(sp, wrt: Iterable[str] | str | None = None, *, problem=None) -> 
                          f"branch.point('H1')), got {type(sp).__name__}")
     problem = problem if problem is not None else sp.resolved_problem()
     system = defining_system(sp, problem)
+    if not l1:
+        system.quantities.pop("l1", None)
     critical = list(system.critical)
     names = _wrt(problem, wrt, critical, sp.label)
     system.z = solve(problem, system)

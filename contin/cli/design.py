@@ -30,6 +30,8 @@ def sensitivity_cmd(
                                       "(default: all that were not continued)"),
     figure: Optional[str] = typer.Option(None, "--figure", help="a tornado chart (.png, .pdf, "
                                          ".svg)"),
+    no_l1: bool = typer.Option(False, "--no-l1", help="leave out dl1/dp at a Hopf point (its "
+                               "fourth derivatives dominate the cost on a large model)"),
     problem: Optional[str] = _PROBLEM_OPTION,
     trust: bool = _TRUST_OPTION,
     as_json: bool = JSON_OPTION,
@@ -49,7 +51,7 @@ def sensitivity_cmd(
 
     prob = load_problem(problem) if problem else None
     sp = _load_start(spec, prob, trust)
-    d = sensitivity(sp, wrt=wrt)
+    d = sensitivity(sp, wrt=wrt, l1=not no_l1)
     if figure:
         from ..plot_sensitivity import tornado
 
@@ -176,9 +178,12 @@ def _print_design(res, quiet: bool) -> None:
         console.print(f"  nonlinear critical speed {res.critical_speeds['nonlinear']:.6g} "
                       f"{sp}".rstrip())
     at_bautin = any(a.startswith("supercritical") for a in res.active)
-    kind = ("the Bautin point: the requirement is active" if at_bautin else
-            "supercritical" if res.l1 < 0 else "subcritical")
-    console.print(f"  l1 = {res.l1:.4g} ({kind})")
+    if res.l1 is None:
+        console.print("  l1 undefined (the field is not three times differentiable there)")
+    else:
+        kind = ("the Bautin point: the requirement is active" if at_bautin else
+                "supercritical" if res.l1 < 0 else "subcritical")
+        console.print(f"  l1 = {res.l1:.4g} ({kind})")
     if res.active_member:
         console.print("  the slowest member: " + ", ".join(f"{k} = {v:g}" for k, v in
                                                              res.active_member.items()))
