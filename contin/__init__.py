@@ -25,11 +25,12 @@ from .orbits import Collocation, OrbitMethod, Shooting
 from .problem import Problem, builtin_problems, load_problem
 from .sensitivity import Sensitivity, sensitivity
 from .critical_speed import critical_speed
+from .design import DesignResult, design
 from .status import Status
 from .workflows import analyze, hopf_type
 
 __all__ = [
-    "Branch", "Collocation", "critical_speed", "ContinError", "InputError", "NumericalError", "OrbitMethod", "Problem",
+    "Branch", "Collocation", "DesignResult", "critical_speed", "design", "ContinError", "InputError", "NumericalError", "OrbitMethod", "Problem",
     "Sensitivity", "Settings", "Shooting", "SpecialPoint", "Status", "analyze", "builtin_problems", "cycles",
     "cycles_from_orbit", "enable_cache", "equilibria",
     "fold_curve", "hopf_curve", "hopf_type", "lpc_curve", "load", "load_problem", "sensitivity",

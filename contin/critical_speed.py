@@ -44,7 +44,9 @@ class _Locator:
         self.last = None   # the last critical speed: the warm start's window
         self.evaluations = 0
 
-    def _point(self, vec):
+    def point(self, vec):
+        """``(special point, None)`` at the parameter vector ``vec`` — the first Hopf point, or
+        for the nonlinear kind the LPC or Hopf point that sets it — or ``(None, why)``."""
         key = tuple(float(v) for v in np.asarray(vec, float).ravel())
         if key in self.cache:
             return self.cache[key]
@@ -97,7 +99,7 @@ class _Locator:
         return lpcs[0]
 
     def value(self, vec):
-        sp, why = self._point(vec)
+        sp, why = self.point(vec)
         if sp is None:
             if self.missing == "inf":
                 return np.float64(math.inf)
@@ -107,7 +109,7 @@ class _Locator:
     def gradient(self, vec):
         from .sensitivity import sensitivity
 
-        sp, _ = self._point(vec)
+        sp, _ = self.point(vec)
         if sp is None:
             return np.zeros(len(self.names))
         d = sensitivity(sp, wrt=list(self.names), problem=sp.problem, l1=False)

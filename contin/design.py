@@ -23,7 +23,8 @@ import math
 
 import numpy as np
 
-from .errors import InputError, NumericalError
+from .critical_speed import locator
+from .errors import ContinError, InputError, NumericalError
 from .units import unit
 
 OBJECTIVES = {"critical_speed": "linear", "critical-speed": "linear",
@@ -52,6 +53,7 @@ class DesignResult:
     vary: dict
     require: list = dataclasses.field(default_factory=list)
     over: dict | None = None
+    ends: list = dataclasses.field(default_factory=list)
     active_member: dict | None = None
     units: dict = dataclasses.field(default_factory=dict)
     file: str | None = None
@@ -63,6 +65,7 @@ class DesignResult:
         return _jsonable({k: getattr(self, k) for k in (
             "status", "message", "problem", "maximize", "param", "optimum", "objective",
             "critical_speeds", "l1", "active", "evaluations", "history", "vary", "require", "over",
+            "ends",
             "active_member", "units", "file", "figure")})
 
     def save(self, path: str) -> str:
@@ -104,13 +107,14 @@ class _Evaluator:
         self.memo = {}
         self.history = []
         self.needs_l1 = False
+        self.search = 0   # which of several starts is running (a column of the history)
 
     def __call__(self, p):
         key = tuple(float(v) for v in p)
         if key not in self.memo:
             self.memo[key] = [self._one(p, m) for m in self.members]
             best = self.memo[key]
-            row = dict(zip(self.names, key))
+            row = dict(zip(self.names, key), search=self.search)
             l1s = [e["l1"] for e in best if e["l1"] is not None]
             row.update(linear=min(e["linear"] for e in best), l1=max(l1s) if l1s else None,
                        objective=min(e["objective"] for e in best))
@@ -120,7 +124,6 @@ class _Evaluator:
         return self.memo[key]
 
     def _one(self, p, member):
-        from .critical_speed import locator
         from .sensitivity import sensitivity
 
         prob = self.problem.with_params(**member) if member else self.problem
@@ -131,7 +134,7 @@ class _Evaluator:
             at = ", ".join(f"{k} = {v:.6g}" for k, v in zip(self.names, p))
             raise NumericalError(f"design: at {at}{''.join(f', {k} = {v:g}' for k, v in member.items())}: "
                                  f"{e}; raise stop (--stop) or narrow the box") from None
-        hopf, _ = loc._point(np.asarray(p))
+        hopf, _ = loc.point(np.asarray(p))
         s = sensitivity(hopf, wrt=list(self.names), problem=hopf.problem, l1=self.needs_l1)
         out = {"linear": s.values[self.param], "g_linear": np.array([s[self.param][k]
                                                                      for k in self.names]),
@@ -145,7 +148,7 @@ class _Evaluator:
                 "the Hopf type cannot be required there")
         if self.kind == "nonlinear":
             nl = locator(prob, self.names, "nonlinear", param=self.param, stop=self.stop)
-            point, _ = nl._point(np.asarray(p))
+            point, _ = nl.point(np.asarray(p))
             if point.type == "H":
                 out["nonlinear"], out["g_nonlinear"] = out["linear"], out["g_linear"]
             else:
@@ -179,12 +182,15 @@ def design(problem, maximize: str = "critical_speed", vary: dict | None = None,
            require=(), *, start: dict | None = None, over: dict | None = None,
            param: str = "v", stop: float = 400.0, margin: float = 0.0,
            state_scale: float = 1.0, max_evaluations: int = 100, tol: float = 1e-12,
+           starts: int = 1,
            figure: str | None = None, output: str | None = None) -> DesignResult:
     """Maximise the linear (``"critical_speed"``) or nonlinear (``"nonlinear_critical_speed"``)
     critical speed of ``problem`` over ``vary={"kx": (lo, hi), ...}`` (SI units), subject to
     ``require=["supercritical"]`` (``l1 state_scale² ≤ −margin``) if asked; ``start``: the first
     point (default: the middle of the box); ``over={"gamma": (lo, hi, n)}``: a robust design
-    (maximise the smallest speed over the ``n`` values). Returns a :class:`DesignResult`
+    (maximise the smallest speed over the ``n`` values); ``starts``: SLSQP runs from the start
+    and ``starts − 1`` points of a Halton sequence, the best feasible end kept (all are in
+    ``ends``). Returns a :class:`DesignResult`
     (``status`` converged, infeasible or max_evaluations); ``output``: an HDF5 file of it;
     ``figure``: the search and, for one varied parameter, the design chart."""
     from scipy.optimize import minimize
@@ -230,6 +236,8 @@ def design(problem, maximize: str = "critical_speed", vary: dict | None = None,
         raise InputError(f"design: state_scale must be > 0, got {state_scale}")
     if max_evaluations < 2:
         raise InputError("design: max_evaluations must be at least 2")
+    if not (isinstance(starts, int) and 1 <= starts <= 64):
+        raise InputError(f"design: starts must be a whole number in 1..64, got {starts!r}")
     check_figure(figure)
     if output:
         check_output(output)
@@ -288,11 +296,7 @@ def design(problem, maximize: str = "critical_speed", vary: dict | None = None,
             return np.append(g, 0.0) if robust else g
 
         cons.append({"type": "ineq", "fun": l1_con, "jac": l1_jac})
-    bounds = [(0.0, 1.0)] * len(names)
-    z0 = u0
-    if robust:
-        bounds.append((None, None))
-        z0 = np.append(u0, min(e["objective"] for e in first) / v_scale)
+    bounds = [(0.0, 1.0)] * len(names) + ([(None, None)] if robust else [])
 
     class _Budget(Exception):
         pass
@@ -304,34 +308,60 @@ def design(problem, maximize: str = "critical_speed", vary: dict | None = None,
         if evaluations() >= max_evaluations:
             raise _Budget()
 
-    status, message = "converged", ""
-    z = z0
-    try:
-        # SLSQP's line search can stop (its status 8) a rounding error short of the optimum when
-        # the constraint is active; a restart from where it stopped then converges
-        for _ in range(4):
-            res = minimize(objective, z, jac=objective_grad, bounds=bounds, constraints=cons,
-                           method="SLSQP", options={"maxiter": max_evaluations, "ftol": tol},
-                           callback=budget)
-            moved = float(np.max(np.abs(res.x - z)))
-            z = res.x
-            if res.status != 8 or moved <= 1e-12:
-                break
-        if not res.success and not (res.status == 8 and moved <= 1e-12):
-            status = "max_evaluations" if res.status == 9 else "infeasible"
-            message = str(res.message)
-    except _Budget:
-        z = None
-        status, message = "max_evaluations", f"stopped after {evaluations()} evaluations"
-    if z is None:   # the best feasible point evaluated
-        z = _best_seen(ev, names, lo, span, robust, supercritical, margin, state_scale)
-    u = z[:-1] if robust else z
+    def search(u_start):
+        """One SLSQP run from ``u_start``: ``(z, status, message)``."""
+        z = u_start
+        if robust:
+            z = np.append(u_start, min(e["objective"] for e in ev(to_p(u_start))) / v_scale)
+        status, message = "converged", ""
+        try:
+            # SLSQP's line search can stop (its status 8) a rounding error short of the optimum
+            # when the constraint is active; a restart from where it stopped then converges
+            for _ in range(4):
+                res = minimize(objective, z, jac=objective_grad, bounds=bounds, constraints=cons,
+                               method="SLSQP", options={"maxiter": max_evaluations, "ftol": tol},
+                               callback=budget)
+                moved = float(np.max(np.abs(res.x - z)))
+                z = res.x
+                if res.status != 8 or moved <= 1e-12:
+                    break
+            if not res.success and not (res.status == 8 and moved <= 1e-12):
+                status = "max_evaluations" if res.status == 9 else "infeasible"
+                message = str(res.message)
+        except _Budget:
+            z = _best_seen(ev, names, lo, span, robust, supercritical, margin, state_scale)
+            status, message = "max_evaluations", f"stopped after {evaluations()} evaluations"
+        return z, status, message
+
+    def feasible_at(at):
+        l1s = [e["l1"] for e in at if e["l1"] is not None]
+        return (not supercritical) or (bool(l1s) and max(l1s) * state_scale**2 + margin
+                                       <= 1e-8 * l1_scale)
+
+    # several starts (a Halton sequence after the given one): the critical speed is the first of
+    # several Hopf points, and where two of them cross it has a ridge with a local optimum on
+    # each side; the best feasible end is the result, every end is reported
+    from scipy.stats import qmc
+
+    us = [u0] + list(qmc.Halton(len(names), scramble=False).random(starts)[1:starts]
+                     if starts > 1 else [])
+    ends = []
+    for i, u_start in enumerate(us):
+        ev.search = i
+        z, st, msg = search(np.asarray(u_start, float))
+        u = z[:-1] if robust else z
+        at = ev(to_p(u))
+        ends.append((feasible_at(at), min(e["objective"] for e in at), u, st, msg))
+        if st == "max_evaluations":
+            break
+    feasible, _, u, status, message = max(ends, key=lambda e: (e[0], e[1]))
+    local = [{**{k: float(v) for k, v in zip(names, to_p(e[2]))}, "objective": float(e[1]),
+              "feasible": e[0], "status": e[3]} for e in ends]
     p = to_p(u)
     at = ev(p)
     worst = int(np.argmin([e["objective"] for e in at]))
     l1s = [e["l1"] for e in at if e["l1"] is not None]
     l1 = max(l1s) if l1s else None
-    feasible = (not supercritical) or l1 * state_scale**2 + margin <= 1e-8 * l1_scale
     if not feasible and status == "converged":
         status = "infeasible"
     if status == "infeasible" and not message:
@@ -362,23 +392,75 @@ def design(problem, maximize: str = "critical_speed", vary: dict | None = None,
         optimum={k: float(v) for k, v in zip(names, p)}, objective=float(at[worst]["objective"]),
         critical_speeds=speeds, l1=None if l1 is None else float(l1), active=active, evaluations=evaluations(),
         history=ev.history, vary={k: [float(a), float(b)] for k, a, b in zip(names, lo, hi)},
-        require=list(require), over=over_info, units=units,
+        require=list(require), over=over_info, ends=local, units=units,
         active_member=({over_info["param"]: over_info["values"][worst]} if robust else None))
     if output:
         result.save(output)
     if figure:
         from .plot_design import design_figure
 
-        design_figure(result, problem, figure, stop=stop)
+        chart = chart_data(result, problem, stop) if len(names) == 1 else None
+        plane = (plane_data(result, problem, stop) if len(names) >= 2 and supercritical
+                 and not robust else None)
+        design_figure(result, figure, chart=chart, plane=plane, stop=stop)
         result.figure = figure
     return result
+
+
+def chart_data(result, problem, stop, n: int = 21):
+    """On ``n`` values of the one varied parameter: the linear critical speed and l1 of every
+    member of a robust design (one row each), and the nonlinear critical speed of the active
+    member (the one whose speed is the smallest at the optimum)."""
+    (name, (lo, hi)), = result.vary.items()
+    xs = np.linspace(lo, hi, n)
+    members = ([{result.over["param"]: v} for v in result.over["values"]] if result.over
+               else [{}])
+    lin, l1 = (np.full((len(members), n), np.nan) for _ in range(2))
+    nl = np.full(n, np.nan)
+    for j, member in enumerate(members):
+        prob = problem.with_params(**member)
+        L = locator(prob, [name], "linear", param=result.param, stop=stop)
+        active = member == (result.active_member or {})
+        N = locator(prob, [name], "nonlinear", param=result.param, stop=stop) if active else None
+        for i, x in enumerate(xs):
+            try:
+                h, _ = L.point(np.array([x]))
+                if h is None:
+                    continue
+                lin[j, i], l1[j, i] = h.params[result.param], h.data.get("l1", np.nan)
+                if N is not None:
+                    nl[i] = N.point(np.array([x]))[0].params[result.param]
+            except ContinError:
+                continue
+    return name, xs, members, lin, nl, l1
+
+
+def plane_data(result, problem, stop, n: int = 9):
+    """``(xa, xb, l1)``: l1 on an ``n × n`` grid of the plane of the first two varied parameters
+    (the others at their optimum; NaN where no Hopf point lies below ``stop``)."""
+    a, b = list(result.vary)[:2]
+    names = list(result.vary)
+    L = locator(problem, names, "linear", param=result.param, stop=stop)
+    xa, xb = np.linspace(*result.vary[a], n), np.linspace(*result.vary[b], n)
+    l1 = np.full((n, n), np.nan)
+    for i, vb in enumerate(xb):
+        for j, va in enumerate(xa):
+            p = dict(result.optimum, **{a: va, b: vb})
+            try:
+                h, _ = L.point(np.array([p[k] for k in names]))
+            except ContinError:
+                continue
+            if h is not None and h.data.get("l1") is not None:
+                l1[i, j] = h.data["l1"]
+    return xa, xb, l1
 
 
 def _best_seen(ev, names, lo, span, robust, supercritical, margin, state_scale):
     """The best feasible evaluated point (scaled variables), when the budget ran out."""
     best, z = -math.inf, None
     for key, at in ev.memo.items():
-        ok = (not supercritical) or all(e["l1"] * state_scale**2 + margin <= 0 for e in at)
+        ok = (not supercritical) or all(e["l1"] is not None and e["l1"] * state_scale**2 + margin <= 0
+                                        for e in at)
         obj = min(e["objective"] for e in at)
         if ok and obj > best:
             best, z = obj, (np.asarray(key) - lo) / span

@@ -1,45 +1,15 @@
 """The figure of a design (``contin design --figure``): the objective along the search, and for
 one varied parameter the seed's design chart — the linear and nonlinear critical speeds against
 it, the Hopf type shaded (supercritical green, subcritical red), the optimum marked; for two, the
-search's path in their plane."""
+search's path in their plane with the Bautin curve. The data come from :mod:`contin.design`
+(this module computes nothing: figures sit below the workflows)."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from .errors import ContinError
 from .plot_common import pyplot, save_and_close, tidy
 from .units import label
-
-
-def _chart(result, problem, stop, n: int = 21):
-    """On ``n`` values of the one varied parameter: the linear critical speed and l1 of every
-    member of a robust design (one row each), and the nonlinear critical speed of the active
-    member (the one whose speed is the smallest at the optimum)."""
-    from .critical_speed import locator
-
-    (name, (lo, hi)), = result.vary.items()
-    xs = np.linspace(lo, hi, n)
-    members = ([{result.over["param"]: v} for v in result.over["values"]] if result.over
-               else [{}])
-    lin, l1 = (np.full((len(members), n), np.nan) for _ in range(2))
-    nl = np.full(n, np.nan)
-    for j, member in enumerate(members):
-        prob = problem.with_params(**member)
-        L = locator(prob, [name], "linear", param=result.param, stop=stop)
-        active = member == (result.active_member or {})
-        N = locator(prob, [name], "nonlinear", param=result.param, stop=stop) if active else None
-        for i, x in enumerate(xs):
-            try:
-                h, _ = L._point(np.array([x]))
-                if h is None:
-                    continue
-                lin[j, i], l1[j, i] = h.params[result.param], h.data.get("l1", np.nan)
-                if N is not None:
-                    nl[i] = N._point(np.array([x]))[0].params[result.param]
-            except ContinError:
-                continue
-    return name, xs, members, lin, nl, l1
 
 
 def _type_spans(xs, l1):
@@ -61,24 +31,9 @@ def _type_spans(xs, l1):
     return spans
 
 
-def _bautin_contour(ax, result, problem, stop, a, b, n: int = 9):
-    """The Hopf type on an ``n × n`` grid of the design plane (the other varied parameters at
-    their optimum): subcritical shaded, the Bautin curve l1 = 0 drawn."""
-    from .critical_speed import locator
-
-    names = list(result.vary)
-    L = locator(problem, names, "linear", param=result.param, stop=stop)
-    xa, xb = np.linspace(*result.vary[a], n), np.linspace(*result.vary[b], n)
-    l1 = np.full((n, n), np.nan)
-    for i, vb in enumerate(xb):
-        for j, va in enumerate(xa):
-            p = dict(result.optimum, **{a: va, b: vb})
-            try:
-                h, _ = L._point(np.array([p[k] for k in names]))
-            except ContinError:
-                continue
-            if h is not None and h.data.get("l1") is not None:
-                l1[i, j] = h.data["l1"]
+def _bautin_contour(ax, result, xa, xb, l1, stop):
+    """The Hopf type on a grid of the design plane: subcritical shaded, the Bautin curve l1 = 0
+    drawn, the grid points without a Hopf point below ``stop`` grey."""
     if np.any(l1 > 0):
         ax.contourf(xa, xb, np.where(np.isfinite(l1), l1, np.nan), levels=[0, np.inf],
                     colors=["tab:red"], alpha=0.12)
@@ -91,12 +46,18 @@ def _bautin_contour(ax, result, problem, stop, a, b, n: int = 9):
         ax.plot([], [], "-", color="tab:red", label="l1 = 0 (Bautin); shaded: subcritical")
 
 
-def design_figure(result, problem, path: str | None, stop: float = 400.0):
+def design_figure(result, path: str | None, chart=None, plane=None, stop: float = 400.0):
+    """``chart``: :func:`contin.design.chart_data` (one varied parameter); ``plane``:
+    :func:`contin.design.plane_data` (two, with the supercritical requirement)."""
     plt = pyplot()
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11.5, 4.4))
     u = result.units
     hist = result.history
-    ax1.plot(np.arange(1, len(hist) + 1), [h["objective"] for h in hist], "o-", ms=3)
+    index = np.arange(1, len(hist) + 1)
+    for r in sorted({h.get("search", 0) for h in hist}):   # one line per search
+        mine = [i for i, h in enumerate(hist) if h.get("search", 0) == r]
+        ax1.plot(index[mine], [hist[i]["objective"] for i in mine], "o-", ms=3,
+                 color=f"C{r % 10}")
     ax1.set_xlabel("evaluation")
     kind = "nonlinear" if "nonlinear" in result.maximize else "linear"
     ax1.set_ylabel(f"{kind} critical speed, {label(result.param, u)}")
@@ -104,7 +65,7 @@ def design_figure(result, problem, path: str | None, stop: float = 400.0):
                   "evaluations)")
     names = list(result.vary)
     if len(names) == 1:
-        name, xs, members, lin, nl, l1 = _chart(result, problem, stop)
+        name, xs, members, lin, nl, l1 = chart
         for j, member in enumerate(members):
             tag = "".join(f" ({k} = {v:g})" for k, v in member.items())
             color = "tab:blue" if len(members) == 1 else plt.cm.Blues(0.45 + 0.55 * j / (
@@ -127,13 +88,18 @@ def design_figure(result, problem, path: str | None, stop: float = 400.0):
         ax2.legend(fontsize=8, loc="upper left")
     else:
         a, b = names[:2]
-        pa, pb = [h[a] for h in hist], [h[b] for h in hist]
-        sc = ax2.scatter(pa, pb, c=[h["objective"] for h in hist], cmap="viridis", s=18)
-        ax2.plot(pa, pb, "-", color="0.6", lw=0.8)
-        ax2.plot([pa[0]], [pb[0]], "ks", ms=7, label="start")
-        ax2.plot([result.optimum[a]], [result.optimum[b]], "k*", ms=13, label="optimum")
-        if "supercritical" in result.require and not result.over:
-            _bautin_contour(ax2, result, problem, stop, a, b)
+        runs = sorted({h.get("search", 0) for h in hist})
+        sc = ax2.scatter([h[a] for h in hist], [h[b] for h in hist],
+                         c=[h["objective"] for h in hist], cmap="viridis", s=18, zorder=3)
+        for r in runs:   # each search's own path, from its start (square) to its end (circle)
+            rows = [h for h in hist if h.get("search", 0) == r]
+            ax2.plot([h[a] for h in rows], [h[b] for h in rows], "-", color="0.6", lw=0.8)
+            ax2.plot([rows[0][a]], [rows[0][b]], "ks", ms=6, mfc="none",
+                     label="starts" if r == runs[0] else None)
+        ax2.plot([result.optimum[a]], [result.optimum[b]], "k*", ms=13, label="optimum",
+                 zorder=4, clip_on=False)
+        if plane is not None:
+            _bautin_contour(ax2, result, *plane, stop)
         ax2.set_xlim(*result.vary[a])
         ax2.set_ylim(*result.vary[b])
         ax2.set_xlabel(label(a, u))

@@ -135,3 +135,25 @@ def test_cli_design_json_file_figure_and_exit_codes(tmp_path):
     assert r.exit_code == 2
     r = runner.invoke(app, ["design", "aki_wheelset", "--vary", "kx=1e6:1e7", "-o", "d.txt"])
     assert r.exit_code == 2
+
+
+@pytest.mark.slow
+def test_bogie_design_of_two_primary_stiffnesses():
+    """The seed bogie at mu = 0.12: the linear critical speed over k1x and k1y has two local
+    optima; four starts find the better, at the corner (k1x upper, k1y lower bound). Checked
+    independently: the objective is the re-located first Hopf point, and finite differences of
+    re-located points there point out of the box (a KKT point of the bounds)."""
+    prob = contin.load_problem("wang_bogie")
+    box = {"k1x": (2e6, 1.5e7), "k1y": (1e6, 1e7)}
+    r = design(prob, vary=box, stop=300.0, starts=4)
+    assert r.status == "converged" and len(r.ends) == 4
+    assert r.optimum == pytest.approx({"k1x": 1.5e7, "k1y": 1e6}, rel=1e-9)
+    assert r.objective == max(e["objective"] for e in r.ends)
+
+    def v_h(**kw):
+        eq = contin.equilibria(prob.with_params(**kw), "v", stop=300.0)
+        return eq.special("H", 1).params["v"]
+
+    assert r.objective == pytest.approx(v_h(**r.optimum), rel=1e-9)
+    assert v_h(k1x=1.5e7 * (1 - 1e-3), k1y=1e6) < r.objective
+    assert v_h(k1x=1.5e7, k1y=1e6 * (1 + 1e-3)) < r.objective

@@ -120,6 +120,8 @@ def design_cmd(
     stop: float = typer.Option(400.0, "--stop", help="highest speed searched for the Hopf "
                                "point"),
     max_evaluations: int = typer.Option(100, "--max-evaluations", help="evaluations allowed"),
+    starts: int = typer.Option(1, "--starts", help="searches from this many starting points "
+                               "(the given one, then a Halton sequence); the best is kept"),
     set_: Optional[List[str]] = SET_OPTION,
     out: Optional[str] = typer.Option(None, "-o", "--output", help="the result as HDF5 (.h5)"),
     figure: Optional[str] = typer.Option(None, "--figure", help="the search and the design "
@@ -156,7 +158,7 @@ def design_cmd(
     res = design(prob, maximize.replace("-", "_"), box, require=require or (),
                  start=_parse_sets(start) or None, over=over_spec, param=param, stop=stop,
                  margin=margin, state_scale=state_scale, max_evaluations=max_evaluations,
-                 figure=figure, output=out)
+                 starts=starts, figure=figure, output=out)
     if as_json:
         print(json.dumps(res.to_dict()))
     else:
@@ -189,6 +191,11 @@ def _print_design(res, quiet: bool) -> None:
                                                              res.active_member.items()))
     console.print("  active: " + ("; ".join(res.active) if res.active else "none (an interior "
                                                                             "optimum)"))
+    if len(res.ends) > 1:
+        console.print(f"  {len(res.ends)} searches ended at:")
+        for e in res.ends:
+            at = ", ".join(f"{k} = {e[k]:.6g}" for k in res.optimum)
+            console.print(f"    {at}: {e['objective']:.6g} {sp}{'' if e['feasible'] else ' (infeasible)'}")
     if not quiet:
         if res.file:
             console.print(f"file: {res.file}")
