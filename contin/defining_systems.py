@@ -38,7 +38,7 @@ import numpy as np
 from .errors import InputError
 
 #: special-point types with a defining system here
-SUPPORTED = ("LP", "H", "BP", "GH", "BT", "LPC", "PD", "NS", "BPC")
+SUPPORTED = ("LP", "H", "BP", "GH", "BT", "LPC", "PD", "NS", "BPC", "GR")
 
 
 # -- rows shared with the two-parameter curves ----------------------------------------------------
@@ -315,6 +315,8 @@ def _cycle(problem, sp, method, typ, pvec, k, v):
 
         return DefiningSystem(key, G, np.concatenate([y0, w, [v]]), pvec, a, {},
                               {"period": n})
+    if typ == "GR":
+        return _grazing(problem, sp, method, R, fns, key, a, y0, v)
     if typ == "BPC":
         return _bpc(problem, sp, method, R, M_dot, fns, key, a, y0, v)
     M = np.asarray(fns["M"](jnp.asarray(x0), T, pv))
@@ -349,6 +351,41 @@ def _cycle(problem, sp, method, typ, pvec, k, v):
 
     z = np.concatenate([y0, q.real, q.imag, [theta, v]])
     return DefiningSystem(key, G, z, pvec, a, {}, {"period": n, "theta": 3 * n + 1})
+
+
+def _grazing(problem, sp, method, R, fns, key, a, y0, v):
+    """A grazing of the surface ``h`` (``sp.data["surface"]``): the orbit, and at an unknown time
+    ``t_g`` of it ``h(x(t_g)) = 0`` and ``∇h·f(x(t_g)) = 0`` — tangency, not a sampled extreme
+    (only as accurate as the sampling) nor a sign change (which misses a tangency). ``x(t_g)``
+    is the flow from ``x0`` over ``t_g`` in a fixed number of steps (about the branch's step size),
+    so it is smooth in ``t_g``; ``t_g`` starts at the sampled extreme."""
+    from .integrate import flow, trajectory
+
+    n = problem.n
+    name = sp.data.get("surface")
+    if name not in problem.surface_names:
+        raise InputError(f"{sp.label}: a grazing point needs its surface; "
+                         f"{problem.name} has {', '.join(problem.surface_names) or 'none'}")
+    j = problem.surface_names.index(name)
+    sign = -1.0 if sp.data.get("extreme") == "min" else 1.0
+    x0, T, pv = y0[:n], y0[n], jnp.asarray(sp_pvec(sp, problem))
+    total = getattr(method, "segments", 1) * max(1, method.steps // getattr(method, "segments", 1))
+    xs = np.asarray(trajectory(problem.f, jnp.asarray(x0), T, pv, total, method.method,
+                               problem.g_or_none))
+    hs = np.array([float(problem.g(jnp.asarray(x), pv)[j]) for x in xs[:-1]])
+    i = int(np.argmax(sign * hs))
+    t_g = max(i, 1) * T / total
+    steps = max(4, i)
+
+    def G(z, p, a):
+        pp = _with(p, a["k"], z[-1:])
+        y, tg = z[:n + 1], z[n + 1]
+        xg = flow(problem.f, y[:n], tg, pp, steps, method.method, problem.g_or_none)
+        h, dh = jax.jvp(lambda x: problem.g(x, pp)[j], (xg,), (problem.f(xg, pp),))
+        return jnp.concatenate([R(y, pp, a), jnp.stack([h, dh])])
+
+    return DefiningSystem(key + (name, steps), G, np.concatenate([y0, [t_g, v]]),
+                          np.asarray(pv), a, {}, {"period": n})
 
 
 def _bpc(problem, sp, method, R, M_dot, fns, key, a, y0, v):
@@ -433,7 +470,7 @@ def defining_system(sp, problem=None) -> DefiningSystem:
     if two != (len(critical) == 2):
         raise InputError(f"{sp.label}: a {sp.type} point must come from "
                          + ("a two-parameter curve" if two else "a one-parameter branch"))
-    cycle = sp.type in ("LPC", "PD", "NS", "BPC")
+    cycle = sp.type in ("LPC", "PD", "NS", "BPC", "GR")
     if cycle != (sp.branch_kind == "cycles"):
         raise InputError(f"{sp.label}: a {sp.type} point of a {sp.branch_kind} branch has no "
                          "defining system here")

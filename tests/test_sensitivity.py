@@ -219,6 +219,21 @@ def test_neimark_sacker_and_branch_point_of_cycles_analytic():
     assert bpc["period"]["w"] == pytest.approx(-TWO_PI / w**2, rel=1e-6)
 
 
+def test_grazing_point_analytic():
+    """The dead-band Hopf form: its circle of radius √mu grazes |x| = eta at mu = eta² with period
+    2π/omega, so dmu/deta = 2 eta, dmu/dk = dmu/domega = 0 and dT/domega = −2π/omega²; the
+    defining system is tangency at an unknown time, not the sampled extreme."""
+    prob = contin.load_problem("hopf_deadband").with_params(eta=0.6, omega=1.3)
+    eq = contin.equilibria(prob, "mu", stop=0.5)
+    po = contin.cycles(eq.special("H", 1), stop=0.38, settings={"ds_max": 0.02})
+    d = contin.sensitivity(po.special("GR", 1))
+    assert d.values["mu"] == pytest.approx(0.36, rel=1e-8)
+    assert d["mu"]["eta"] == pytest.approx(1.2, rel=1e-7)
+    assert d["mu"]["k"] == pytest.approx(0.0, abs=1e-8)
+    assert d["mu"]["omega"] == pytest.approx(0.0, abs=1e-8)
+    assert d["period"]["omega"] == pytest.approx(-TWO_PI / 1.3**2, rel=1e-7)
+
+
 # -- codimension two ---------------------------------------------------------------------------------
 def test_bautin_and_bogdanov_takens_points_analytic():
     """Normal forms with their organising centre moved to (a, b): the GH of the Bautin form (on
