@@ -225,13 +225,19 @@ def test_grazing_point_analytic():
     defining system is tangency at an unknown time, not the sampled extreme."""
     prob = contin.load_problem("hopf_deadband").with_params(eta=0.6, omega=1.3)
     eq = contin.equilibria(prob, "mu", stop=0.5)
-    po = contin.cycles(eq.special("H", 1), stop=0.38, settings={"ds_max": 0.02})
+    import warnings
+
+    with warnings.catch_warnings():   # past the graze the walls' kink costs the multipliers
+        warnings.simplefilter("ignore", RuntimeWarning)   # accuracy (1e-5); not used here
+        po = contin.cycles(eq.special("H", 1), stop=0.38, settings={"ds_max": 0.02},
+                           method=contin.Shooting(steps=1000))
     d = contin.sensitivity(po.special("GR", 1))
     assert d.values["mu"] == pytest.approx(0.36, rel=1e-8)
     assert d["mu"]["eta"] == pytest.approx(1.2, rel=1e-7)
     assert d["mu"]["k"] == pytest.approx(0.0, abs=1e-8)
     assert d["mu"]["omega"] == pytest.approx(0.0, abs=1e-8)
-    assert d["period"]["omega"] == pytest.approx(-TWO_PI / 1.3**2, rel=1e-7)
+    # to the discretisation error of the branch's RK4 (1000 steps a period)
+    assert d["period"]["omega"] == pytest.approx(-TWO_PI / 1.3**2, rel=1e-6)
 
 
 # -- codimension two ---------------------------------------------------------------------------------
