@@ -22,6 +22,7 @@ found (``1.25×``), and to ``stop`` only when no Hopf point lies there; the poin
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import jax
@@ -41,7 +42,8 @@ class _Locator:
         self.problem, self.names, self.kind = problem, tuple(names), kind
         self.param, self.stop, self.missing = param, float(stop), missing
         self.cache = {}
-        self.last = None   # the last critical speed: the warm start's window
+        self.last = None   # the last Hopf speed: the warm start's window
+        self.bautin_gap = 1e-4  # below this gap (relative) the LPC comes from the normal form
         self.evaluations = 0
 
     def point(self, vec):
@@ -75,8 +77,8 @@ class _Locator:
         if len(self.cache) > 32:
             self.cache.clear()
         self.cache[key] = result
-        if result[0] is not None:
-            self.last = float(result[0].params[self.param])
+        if hopf is not None:
+            self.last = float(hopf.params[self.param])
         return result
 
     def _nonlinear(self, hopf, start):
@@ -89,14 +91,19 @@ class _Locator:
                                  "so the nonlinear critical speed is undefined")
         if l1 <= 0 or hopf.data.get("degenerate"):
             return hopf
+        near = bautin_asymptote(hopf, self.param)
+        v_h = float(hopf.params[self.param])
+        if near is not None and abs(near.shift) <= self.bautin_gap * max(abs(v_h), 1.0):
+            return near   # the fold's cycles are too small for shooting: the normal form
         po = cycles(hopf, stop=start)
         lpcs = po.special("LPC")
-        if not lpcs:
-            raise NumericalError(
-                f"the Hopf point at {self.param} = {hopf.params[self.param]:.6g} is subcritical "
-                f"(l1 = {l1:.3g}) but its cycle branch has no fold (LPC) down to {start:g} "
-                f"({po.status}: {po.message})")
-        return lpcs[0]
+        if lpcs:
+            return lpcs[0]
+        if near is not None:
+            return near
+        raise NumericalError(
+            f"the Hopf point at {self.param} = {v_h:.6g} is subcritical (l1 = {l1:.3g}) but its "
+            f"cycle branch has no fold (LPC) down to {start:g} ({po.status}: {po.message})")
 
     def value(self, vec):
         sp, why = self.point(vec)
@@ -112,8 +119,77 @@ class _Locator:
         sp, _ = self.point(vec)
         if sp is None:
             return np.zeros(len(self.names))
+        if isinstance(sp, BautinFold):
+            return sp.gradient(self.names)
         d = sensitivity(sp, wrt=list(self.names), problem=sp.problem, l1=False)
         return np.array([d[self.param][k] for k in self.names], dtype=np.float64)
+
+
+@dataclasses.dataclass
+class BautinFold:
+    """The fold of cycles near a Bautin point from the normal form ``ṙ = r (α'(v − v_H) + Re c1 r²
+    + Re c2 r⁴)`` (|q| = 1): at ``r² = −Re c1 / (2 Re c2)``, so ``v_LPC = v_H + shift`` with
+    ``shift = (Re c1)² / (4 Re c2 α')`` — valid while Re c1 is small, where shooting degenerates
+    because the cycle shrinks onto the equilibrium. ``params`` as a special point's."""
+
+    hopf: object
+    param: str
+    shift: float
+    c1: float
+    c2: float
+    alpha: float
+    type: str = "LPC"
+    label: str = "LPC (Bautin normal form)"
+
+    @property
+    def params(self) -> dict:
+        return {**self.hopf.params, self.param: float(self.hopf.params[self.param]) + self.shift}
+
+    def gradient(self, names) -> np.ndarray:
+        """``dv_H/dp + (Re c1 / (2 Re c2 α')) dRe c1/dp``: the derivative of the asymptote to
+        first order in Re c1 (the terms in (Re c1)² dropped, as in the asymptote itself)."""
+        from .sensitivity import sensitivity
+
+        d = sensitivity(self.hopf, wrt=list(names), problem=self.hopf.problem)
+        w, l1 = d.values["omega"], d.values["l1"]
+        dc1 = np.array([w * d["l1"][k] + l1 * d["omega"][k] for k in names])
+        dv = np.array([d[self.param][k] for k in names])
+        return dv + self.c1 / (2 * self.c2 * self.alpha) * dc1
+
+
+def bautin_asymptote(hopf, param: str):
+    """The :class:`BautinFold` at a subcritical Hopf point (None when Re c2 ≥ 0: no fold)."""
+    from .defining_systems import sp_pvec
+    from .normal_forms import multilinear, second_lyapunov_coefficient
+
+    problem = hopf.problem
+    f = problem.f
+    forms = problem.cached("bautin-forms", lambda: {
+        k: multilinear(f, k, f"bautin-D{k}:{problem.name}") for k in range(2, 6)})
+    pvec = jnp.asarray(sp_pvec(hopf, problem))   # the point's values, the speed included
+    x = jnp.asarray(hopf.x, dtype=jnp.float64)
+    A = np.asarray(jax.jacfwd(f)(x, pvec))
+    omega = float(hopf.data["omega"])
+    nf = second_lyapunov_coefficient(A, x, pvec, forms, omega)
+    c1, c2 = float(hopf.data["c1"][0]), (nf.get("c2") or complex("nan")).real
+    if not (c2 < 0):
+        return None
+    # α' = d Re λ/dv along the branch: ⟨p, (dA/dv) q⟩ / ⟨p, q⟩ with x_v = −A⁻¹ f_v
+    k = problem.param_names.index(param)
+    e = np.zeros(len(pvec))
+    e[k] = 1.0
+    f_v = np.asarray(jax.jvp(lambda p: f(x, p), (pvec,), (jnp.asarray(e),))[1])
+    x_v = -np.linalg.solve(A, f_v)
+    dA = np.asarray(jax.jvp(lambda y, p: jax.jacfwd(f)(y, p), (x, pvec),
+                            (jnp.asarray(x_v), jnp.asarray(e)))[1])
+    lam, V = np.linalg.eig(A)
+    q = V[:, int(np.argmin(np.abs(lam - 1j * omega)))]
+    lam, W = np.linalg.eig(A.T)
+    p = W[:, int(np.argmin(np.abs(lam + 1j * omega)))]
+    alpha = float((np.vdot(p, dA @ q) / np.vdot(p, q)).real)
+    if alpha == 0:
+        return None
+    return BautinFold(hopf, param, c1 * c1 / (4 * c2 * alpha), c1, c2, alpha)
 
 
 def _function(locator: _Locator):

@@ -367,3 +367,28 @@ def test_critical_speeds_of_the_wheelset_and_their_gradients():
         critical_speed(prob, {"kx": 1e7}, "quadratic")
     with pytest.raises(InputError, match="unknown"):
         critical_speed(prob, {"kz": 1e7})
+
+
+def test_nonlinear_critical_speed_near_the_bautin_point_from_the_normal_form():
+    """Bautin form r' = beta1 r + beta2 r³ − r⁵: the fold at beta1 = −beta2²/4 exactly, by the
+    cycle branch for beta2 = 0.5 and by the normal form's asymptote for beta2 = 0.01 (the gap
+    below 1e-4: the fold's cycles are too small for shooting), with the gradient −beta2/2 either
+    way; on the wheelset just past its GH point the asymptote agrees with the cycle branch's LPC."""
+    import jax
+
+    from contin.critical_speed import BautinFold, bautin_asymptote, critical_speed, locator
+
+    prob = contin.load_problem("bautin")
+    f = lambda b: critical_speed(prob, {"beta2": b}, "nonlinear", param="beta1", stop=1.0)  # noqa
+    for b2, route in ((0.5, contin.SpecialPoint), (0.01, BautinFold)):
+        assert float(f(b2)) == pytest.approx(-b2**2 / 4, rel=1e-8)
+        assert float(jax.grad(f)(b2)) == pytest.approx(-b2 / 2, rel=1e-8)
+        loc = locator(prob, ["beta2"], "nonlinear", param="beta1", stop=1.0)
+        assert isinstance(loc.point(np.array([b2]))[0], route)
+    wheel = contin.load_problem("aki_wheelset").with_params(kx=6.05e6)
+    h = contin.equilibria(wheel, "v", stop=400.0).special("H", 1)
+    near = bautin_asymptote(h, "v")
+    lpc = contin.cycles(h, stop=100.0).special("LPC", 1)
+    assert near.params["v"] == pytest.approx(lpc.params["v"], rel=1e-6)
+    # the gap itself to the asymptote's next order in Re c1 (1.2 % of it here, at l1 = 0.002)
+    assert near.shift == pytest.approx(lpc.params["v"] - h.params["v"], rel=0.02)
