@@ -132,8 +132,9 @@ class _Evaluator:
             loc.value(np.asarray(p))
         except NumericalError as e:
             at = ", ".join(f"{k} = {v:.6g}" for k, v in zip(self.names, p))
-            raise NumericalError(f"design: at {at}{''.join(f', {k} = {v:g}' for k, v in member.items())}: "
-                                 f"{e}; raise stop (--stop) or narrow the box") from None
+            at += "".join(f", {k} = {v:g}" for k, v in member.items())
+            raise NumericalError(f"design: at {at}: {e}; raise stop (--stop) or narrow the "
+                                 "box") from None
         hopf, _ = loc.point(np.asarray(p))
         s = sensitivity(hopf, wrt=list(self.names), problem=hopf.problem, l1=self.needs_l1)
         out = {"linear": s.values[self.param], "g_linear": np.array([s[self.param][k]

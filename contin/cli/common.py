@@ -43,6 +43,8 @@ VERBOSE_OPTION = typer.Option(False, "--verbose", "-v", help="more on stderr: a 
 
 #: options spelled and explained the same way in every command that has them
 JSON_OPTION = typer.Option(False, "--json", help="print one JSON object on stdout")
+#: the PROBLEM argument of the workflows, which default to the seed wheelset
+WORKFLOW_PROBLEM = typer.Argument("aki_wheelset", help="problem (default: the seed wheelset)")
 SET_OPTION = typer.Option(None, "--set", help="NAME=VALUE parameter override (repeatable)")
 DS_OPTION = typer.Option(None, "--ds", help="initial arclength step")
 DS_MAX_OPTION = typer.Option(None, "--ds-max", help="largest arclength step")

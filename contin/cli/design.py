@@ -9,9 +9,10 @@ from typing import List, Optional
 
 import typer
 
-from .common import (JSON_OPTION, QUIET_OPTION, SET_OPTION, VERBOSE_OPTION, _PROBLEM_OPTION,
-                     _TRUST_OPTION, _console, _enable_cache, _guard, _load_start, _parse_over,
-                     _parse_range, _parse_sets, app, examples, exit_code_for)
+from .common import (JSON_OPTION, QUIET_OPTION, SET_OPTION, VERBOSE_OPTION, WORKFLOW_PROBLEM,
+                     _PROBLEM_OPTION, _TRUST_OPTION, _console, _enable_cache, _guard,
+                     _load_start, _parse_over, _parse_range, _parse_sets, app, examples,
+                     exit_code_for)
 
 
 def _fmt(v) -> str:
@@ -100,7 +101,7 @@ def _print(d, figure, quiet: bool) -> None:
     "contin design aki_wheelset --vary kx=1e6:1e7 --over gamma=0.1:0.3:3 --require supercritical"))
 @_guard
 def design_cmd(
-    problem: str = typer.Argument("aki_wheelset", help="problem (default: the seed wheelset)"),
+    problem: str = WORKFLOW_PROBLEM,
     maximize: str = typer.Option("critical-speed", "--maximize", help="critical-speed (the "
                                  "first Hopf point) or nonlinear-critical-speed (the lowest "
                                  "speed with a stable hunting cycle)"),
@@ -195,7 +196,8 @@ def _print_design(res, quiet: bool) -> None:
         console.print(f"  {len(res.ends)} searches ended at:")
         for e in res.ends:
             at = ", ".join(f"{k} = {e[k]:.6g}" for k in res.optimum)
-            console.print(f"    {at}: {e['objective']:.6g} {sp}{'' if e['feasible'] else ' (infeasible)'}")
+            note = "" if e["feasible"] else " (infeasible)"
+            console.print(f"    {at}: {e['objective']:.6g} {sp}{note}")
     if not quiet:
         if res.file:
             console.print(f"file: {res.file}")

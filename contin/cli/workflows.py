@@ -8,8 +8,8 @@ from typing import List, Optional
 
 import typer
 
-from .common import (JSON_OPTION, QUIET_OPTION, SET_OPTION, VERBOSE_OPTION, app, _console,
-                     _enable_cache, _err, examples, exit_code_for, _guard, _parse_over,
+from .common import (JSON_OPTION, QUIET_OPTION, SET_OPTION, VERBOSE_OPTION, WORKFLOW_PROBLEM, app,
+                     _console, _enable_cache, _err, examples, exit_code_for, _guard, _parse_over,
                      _parse_sets)
 
 
@@ -18,7 +18,7 @@ from .common import (JSON_OPTION, QUIET_OPTION, SET_OPTION, VERBOSE_OPTION, app,
     "contin hopf-type aki_wheelset --over ky=1e6:1e7 --set kx=5e6 -o study --json"))
 @_guard
 def hopf_type_cmd(
-    problem: str = typer.Argument("aki_wheelset", help="problem (default: the seed wheelset)"),
+    problem: str = WORKFLOW_PROBLEM,
     over: str = typer.Option("kx=1e6:1e9", "--over", help="second parameter and its range, "
                              "NAME=LO:HI"),
     param: str = typer.Option("v", "--param", "-p", help="the speed parameter"),
@@ -78,7 +78,7 @@ def hopf_type_cmd(
     "contin analyze wang_bogie --set mu=0.12 --stop 170 -o bogie --json"))
 @_guard
 def analyze_cmd(
-    problem: str = typer.Argument("aki_wheelset", help="problem (default: the seed wheelset)"),
+    problem: str = WORKFLOW_PROBLEM,
     param: str = typer.Option("v", "--param", "-p", help="speed parameter"),
     stop: float = typer.Option(400.0, "--stop", help="highest speed"),
     set_: Optional[List[str]] = SET_OPTION,
