@@ -182,8 +182,8 @@ def _members(problem, over):
 def design(problem, maximize: str = "critical_speed", vary: dict | None = None,
            require=(), *, start: dict | None = None, over: dict | None = None,
            param: str = "v", stop: float = 400.0, margin: float = 0.0,
-           state_scale: float = 1.0, max_evaluations: int = 100, tol: float = 1e-12,
-           starts: int = 1,
+           state_scale: float | None = None, max_evaluations: int = 100, tol: float = 1e-12,
+           starts: int = 1, report_nonlinear: bool = True,
            figure: str | None = None, output: str | None = None) -> DesignResult:
     """Maximise the linear (``"critical_speed"``) or nonlinear (``"nonlinear_critical_speed"``)
     critical speed of ``problem`` over ``vary={"kx": (lo, hi), ...}`` (SI units), subject to
@@ -233,6 +233,8 @@ def design(problem, maximize: str = "critical_speed", vary: dict | None = None,
     lo, hi = np.array(lo), np.array(hi)
     if not (margin >= 0 and math.isfinite(margin)):
         raise InputError(f"design: margin must be a finite number >= 0, got {margin}")
+    if state_scale is None:
+        state_scale = getattr(problem, "state_scale", 1.0)
     if not (state_scale > 0 and math.isfinite(state_scale)):
         raise InputError(f"design: state_scale must be > 0, got {state_scale}")
     if max_evaluations < 2:
@@ -387,6 +389,8 @@ def design(problem, maximize: str = "critical_speed", vary: dict | None = None,
     speeds = {"linear": at[worst]["linear"]}
     if kind == "nonlinear":
         speeds["nonlinear"] = at[worst]["nonlinear"]
+    elif report_nonlinear:
+        speeds["nonlinear"] = _nonlinear_at(problem, names, p, members[worst], param, stop)
     units = {k: unit(problem.units, k) for k in names + [param]}
     result = DesignResult(
         status=status, message=message, problem=problem.name, maximize=maximize, param=param,
@@ -454,6 +458,16 @@ def plane_data(result, problem, stop, n: int = 9):
             if h is not None and h.data.get("l1") is not None:
                 l1[i, j] = h.data["l1"]
     return xa, xb, l1
+
+
+def _nonlinear_at(problem, names, p, member, param, stop):
+    """The nonlinear critical speed at the optimum (None where it cannot be found)."""
+    prob = problem.with_params(**member) if member else problem
+    try:
+        point, _ = locator(prob, names, "nonlinear", param=param, stop=stop).point(np.asarray(p))
+    except ContinError:
+        return None
+    return None if point is None else float(point.params[param])
 
 
 def _best_seen(ev, names, lo, span, robust, supercritical, margin, state_scale):

@@ -62,6 +62,9 @@ class Problem:
         of a periodic motion found by simulation (``contin.classify.classify`` calls it with the
         :class:`~contin.classify.Motion` and the :class:`~contin.simulate.Trajectory`; e.g. the
         bogie's n-p-q per wheelset), kept in ``Motion.label`` and the scan maps.
+    state_scale : optional typical size of the states (in their units, e.g. 0.01 for a lateral
+        displacement in m): makes the first Lyapunov coefficient dimensionless, ``l1 s²``, for
+        the design margin of :func:`contin.design` (default 1).
     """
 
     def __init__(
@@ -80,6 +83,7 @@ class Problem:
         param_bounds: Mapping[str, tuple[float, float, str]] | None = None,
         units: Mapping[str, str] | None = None,
         motion_label: Callable | None = None,
+        state_scale: float | None = None,
     ):
         require_x64()
         if not callable(vector_field):
@@ -111,6 +115,10 @@ class Problem:
             raise InputError("Problem: surface names must be unique")
         self.section = section
         self.symmetry = None if symmetry is None else np.asarray(symmetry, dtype=float)
+        self.state_scale = 1.0 if state_scale is None else _finite_float("state_scale",
+                                                                          state_scale)
+        if not self.state_scale > 0:
+            raise InputError(f"Problem: state_scale must be > 0, got {state_scale}")
         # states outside these ranges leave the model's domain (e.g. a contact table's range)
         self.bounds = {}
         for k, (lo, hi) in dict(bounds or {}).items():

@@ -157,3 +157,17 @@ def test_bogie_design_of_two_primary_stiffnesses():
     assert r.objective == pytest.approx(v_h(**r.optimum), rel=1e-9)
     assert v_h(k1x=1.5e7 * (1 - 1e-3), k1y=1e6) < r.objective
     assert v_h(k1x=1.5e7, k1y=1e6 * (1 + 1e-3)) < r.objective
+
+
+def test_margin_in_the_problems_state_scale(wheelset):
+    """``l1 s² ≤ −margin`` with s the problem's declared state scale: the optimum moves below the
+    Bautin point to where l1 = −margin/s² exactly (checked on the re-located Hopf point)."""
+    prob = wheelset.with_params()
+    prob.state_scale = 0.01          # as Problem(state_scale=0.01) declares it (m)
+    r = design(prob, vary={"kx": (1e6, 1e7)}, require="supercritical", margin=1e-6)
+    assert r.status == "converged" and r.l1 == pytest.approx(-1e-6 / 0.01**2, rel=1e-6)
+    h = contin.equilibria(prob.with_params(kx=r.optimum["kx"]), "v", stop=400.0).special("H", 1)
+    assert h.data["l1"] == pytest.approx(-0.01, rel=1e-6)
+    assert r.optimum["kx"] < 6.0190518e6
+    with pytest.raises(InputError, match="state_scale"):
+        contin.Problem(lambda x, p: -x, x0=[0.0], params={"a": 1.0}, state_scale=-1.0)

@@ -111,8 +111,12 @@ def design_cmd(
                                           "point must be supercritical (l1 <= -margin)"),
     margin: float = typer.Option(0.0, "--margin", help="required l1 s^2 <= -margin "
                                  "(dimensionless; s = --state-scale)"),
-    state_scale: float = typer.Option(1.0, "--state-scale", help="the state scale s that "
-                                      "makes l1 dimensionless (l1 s^2)"),
+    state_scale: Optional[float] = typer.Option(None, "--state-scale", help="the state scale s "
+                                                "that makes l1 dimensionless (l1 s^2; default "
+                                                "the problem's, else 1)"),
+    skip_nonlinear: bool = typer.Option(False, "--skip-nonlinear", help="do not report the "
+                                        "nonlinear critical speed at the optimum (a cycle "
+                                        "branch: minutes on the bogie)"),
     over: Optional[str] = typer.Option(None, "--over", help="robust design: maximise the "
                                        "smallest critical speed over NAME=LO:HI:N"),
     start: Optional[List[str]] = typer.Option(None, "--start", help="NAME=VALUE: where the "
@@ -159,7 +163,7 @@ def design_cmd(
     res = design(prob, maximize.replace("-", "_"), box, require=require or (),
                  start=_parse_sets(start) or None, over=over_spec, param=param, stop=stop,
                  margin=margin, state_scale=state_scale, max_evaluations=max_evaluations,
-                 starts=starts, figure=figure, output=out)
+                 starts=starts, report_nonlinear=not skip_nonlinear, figure=figure, output=out)
     if as_json:
         print(json.dumps(res.to_dict()))
     else:
@@ -177,7 +181,7 @@ def _print_design(res, quiet: bool) -> None:
     for k, v in res.optimum.items():
         console.print(f"  optimum {k} = {v:.8g} {unit(u, k)}".rstrip())
     console.print(f"  linear critical speed {res.critical_speeds['linear']:.6g} {sp}".rstrip())
-    if "nonlinear" in res.critical_speeds:
+    if res.critical_speeds.get("nonlinear") is not None:
         console.print(f"  nonlinear critical speed {res.critical_speeds['nonlinear']:.6g} "
                       f"{sp}".rstrip())
     at_bautin = any(a.startswith("supercritical") for a in res.active)
