@@ -141,7 +141,8 @@ def wheelset_lpc(prob):
     return contin.cycles(eq.special("H", 1), stop=100.0).special("LPC", 1)
 
 
-@pytest.mark.parametrize("name", ["gamma"])
+@pytest.mark.parametrize("name", ["gamma"] + [pytest.param(k, marks=pytest.mark.slow)
+                                               for k in ("kx", "ky", "m", "L")])
 def test_wheelset_fold_of_cycles_against_relocated_points(wheelset, name):
     """The wheelset's nonlinear critical speed (LPC) and its period against finite differences of
     folds re-located on cycle branches continued from re-located Hopf points: 1e-4 relative."""
@@ -155,12 +156,6 @@ def test_wheelset_fold_of_cycles_against_relocated_points(wheelset, name):
     fd = richardson(located, prob.params[name])
     assert d["v"][name] == pytest.approx(fd[0], rel=1e-4)
     assert d["period"][name] == pytest.approx(fd[1], rel=1e-4)
-
-
-@pytest.mark.slow
-@pytest.mark.parametrize("name", ["kx", "ky", "m", "L"])
-def test_wheelset_fold_of_cycles_more_parameters(wheelset, name):
-    test_wheelset_fold_of_cycles_against_relocated_points(wheelset, name)
 
 
 def rossler_pd(prob):
