@@ -144,7 +144,6 @@ def solve(problem, system: DefiningSystem, tol: float = 1e-13, max_iter: int = 3
         dz = _scaled_solve(J, g, system.least_squares)
         z = z - dz
         if np.all(np.abs(dz) <= tol * (1.0 + np.abs(z))):
-            g = np.asarray(fns["G"](jnp.asarray(z), p, system.a))
             return z
     raise NumericalError("Newton's method on the point's defining system did not converge from "
                          "the located point; relocate it with a tighter tolerance")

@@ -9,6 +9,7 @@ import numpy as np
 
 from .. import continuation as cont
 from ..continuation import Point
+from ..defining_systems import fold_rows
 from ..normal_forms import complex_form, multilinear
 from ..problem import Problem
 from .detect import Singularity
@@ -23,9 +24,7 @@ def _fold_compiled(problem: Problem):
         def residual(u, args):
             x, w = u[:n], u[n:2 * n]
             _, pvec = traced_parameters(args, u[2 * n], u[2 * n + 1])
-            g = lambda y: f(y, pvec)
-            Aw = jax.jvp(g, (x,), (w,))[1]
-            return jnp.concatenate([g(x), Aw, (args["c"] @ w - 1.0)[None]])
+            return fold_rows(lambda y: f(y, pvec), x, w, args["c"])
 
         return {"residual": residual,
                 "correct": cont.make_corrector(residual, f"fold-curve-correct:{problem.name}"),

@@ -27,6 +27,7 @@ import numpy as np
 
 from .. import continuation as cont
 from ..continuation import Point
+from ..defining_systems import bt_rows, hopf_rows
 from ..normal_forms import (hopf_coefficients, hopf_terms, multilinear,
                              second_lyapunov_coefficient)
 from ..problem import Problem
@@ -43,11 +44,7 @@ def _compiled(problem: Problem):
             x, qr, qi = u[:n], u[n:2 * n], u[2 * n:3 * n]
             omega = u[3 * n] * args["w0"]
             _, pvec = traced_parameters(args, u[3 * n + 1], u[3 * n + 2])
-            g = lambda y: f(y, pvec)
-            Aqr = jax.jvp(g, (x,), (qr,))[1]
-            Aqi = jax.jvp(g, (x,), (qi,))[1]
-            return jnp.concatenate([g(x), Aqr + omega * qi, Aqi - omega * qr,
-                                    jnp.stack([args["c"] @ qr - 1.0, args["c"] @ qi])])
+            return hopf_rows(lambda y: f(y, pvec), x, qr, qi, omega, args["c"])
 
         forms = {k: multilinear(f, k, f"hopf-curve-D{k}:{problem.name}") for k in range(2, 6)}
         return {"residual": residual,
@@ -221,10 +218,7 @@ def _bt_system(f, n: int) -> dict:
     def G(z, args, c):
         xx, vv, ww = z[:n], z[n:2 * n], z[2 * n:3 * n]
         _, pvec = traced_parameters(args, z[3 * n], z[3 * n + 1])
-        g = lambda y: f(y, pvec)
-        Av = jax.jvp(g, (xx,), (vv,))[1]
-        Aw = jax.jvp(g, (xx,), (ww,))[1]
-        return jnp.concatenate([g(xx), Av, Aw - vv, jnp.stack([c @ vv - 1.0, c @ ww])])
+        return bt_rows(lambda y: f(y, pvec), xx, vv, ww, c)
 
     return {"G": jax.jit(G), "J": jax.jit(jax.jacfwd(G))}
 
