@@ -116,6 +116,11 @@ def test_fold_of_equilibria_analytic():
     d = contin.sensitivity(eq.special("LP", 1))
     assert d.values["mu"] == pytest.approx(-1.5 ** 2 / 4, rel=1e-10)
     assert d["mu"]["b"] == pytest.approx(-1.5 / 2, rel=1e-10)
+    # and against folds re-located by continuation
+    fd = richardson(lambda b: contin.equilibria(prob.with_params(b=b), "mu", stop=-2.0,
+                                                x0=[b / 2 + 1.5, 0.0]).special("LP", 1)
+                    .params["mu"], 1.5)
+    assert d["mu"]["b"] == pytest.approx(float(fd), rel=1e-5)
 
 
 # -- cycles -----------------------------------------------------------------------------------------
