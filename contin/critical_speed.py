@@ -91,16 +91,19 @@ class _Locator:
                                  "so the nonlinear critical speed is undefined")
         if l1 <= 0 or hopf.data.get("degenerate"):
             return hopf
-        near = bautin_asymptote(hopf, self.param)
+        # the cycle branch first; the normal form (its fifth derivatives are costly to compile
+        # on a large model) only where the fold it finds is too close to the Hopf point for
+        # shooting, whose cycles shrink onto the equilibrium there, or where it finds none
         v_h = float(hopf.params[self.param])
-        if near is not None and abs(near.shift) <= self.bautin_gap * max(abs(v_h), 1.0):
-            return near   # the fold's cycles are too small for shooting: the normal form
         po = cycles(hopf, stop=start)
         lpcs = po.special("LPC")
-        if lpcs:
+        if lpcs and abs(lpcs[0].params[self.param] - v_h) > self.bautin_gap * max(abs(v_h), 1.0):
             return lpcs[0]
+        near = bautin_asymptote(hopf, self.param)
         if near is not None:
             return near
+        if lpcs:
+            return lpcs[0]
         raise NumericalError(
             f"the Hopf point at {self.param} = {v_h:.6g} is subcritical (l1 = {l1:.3g}) but its "
             f"cycle branch has no fold (LPC) down to {start:g} ({po.status}: {po.message})")

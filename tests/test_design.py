@@ -145,7 +145,7 @@ def test_bogie_design_of_two_primary_stiffnesses():
     re-located points there point out of the box (a KKT point of the bounds)."""
     prob = contin.load_problem("wang_bogie")
     box = {"k1x": (2e6, 1.5e7), "k1y": (1e6, 1e7)}
-    r = design(prob, vary=box, stop=300.0, starts=4)
+    r = design(prob, vary=box, stop=300.0, starts=4, report_nonlinear=False)  # (cycles: minutes)
     assert r.status == "converged" and len(r.ends) == 4
     assert r.optimum == pytest.approx({"k1x": 1.5e7, "k1y": 1e6}, rel=1e-9)
     assert r.objective == max(e["objective"] for e in r.ends)
