@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import warnings
 
 import jax
 import jax.numpy as jnp
@@ -95,7 +96,11 @@ class _Locator:
         # on a large model) only where the fold it finds is too close to the Hopf point for
         # shooting, whose cycles shrink onto the equilibrium there, or where it finds none
         v_h = float(hopf.params[self.param])
-        po = cycles(hopf, stop=start)
+        with warnings.catch_warnings():
+            # at l1 ≈ 0+ the first cycles may start on the far side (the warning says the branch
+            # then needs a fold): that case is handled below, by the normal form
+            warnings.simplefilter("ignore", RuntimeWarning)
+            po = cycles(hopf, stop=start)
         lpcs = po.special("LPC")
         if lpcs and abs(lpcs[0].params[self.param] - v_h) > self.bautin_gap * max(abs(v_h), 1.0):
             return lpcs[0]
