@@ -18,7 +18,8 @@ from ._version import __version__
 
 from .branch import Branch, SpecialPoint, load
 from .continuation import Settings
-from .curves import cycles, cycles_from_orbit, equilibria, fold_curve, hopf_curve, lpc_curve
+from .curves import (curve, cycles, cycles_from_orbit, equilibria, fold_curve, hopf_curve,
+                     lpc_curve)
 from .errors import ContinError, InputError, NumericalError
 from .export_cache import enable_cache
 from .orbits import Collocation, OrbitMethod, Shooting

@@ -274,18 +274,26 @@ def _curve_cmd(kind, start_from, param, stop, log, out, as_json, ds, ds_max, max
     from ..errors import InputError
 
     settings = _settings(ds, ds_max, ds_min, max_steps, None)
-    fn = {"hopf": curves.hopf_curve, "fold": curves.fold_curve, "lpc": curves.lpc_curve}[kind]
+    fn = {"hopf": curves.hopf_curve, "fold": curves.fold_curve, "lpc": curves.lpc_curve,
+          "any": curves.curve}[kind]
     if resume:
         if not out:
             raise InputError("--resume needs -o FILE naming the curve file to continue")
         given = {k: v for k, v in dict(ds=ds, ds_max=ds_max, ds_min=ds_min,
                                        max_steps=max_steps).items() if v is not None}
-        with _progress(f"{kind}-curve", quiet or as_json, param, None, stop, None, verbose,
+        with _progress("curve" if kind == "any" else f"{kind}-curve", quiet or as_json, param,
+                       None, stop, None, verbose,
                        max_steps) as prog:
             branch = fn(None, param, stop, given or None, output=out, resume=out,
                         problem=problem, trust_changed_problem=trust, on_point=prog.on_point)
     else:
         sp = _load_start(start_from, problem, trust)
+        if kind == "any":   # the curve of the point's type (H, LP, LPC, GH)
+            from ..curves.any_curve import FRONTS, front_for
+
+            front_for(sp.type, sp.label)
+            kind = FRONTS[sp.type][1].split("_")[0]
+            fn = curves.curve
         check_columns(f"{kind}_curve", columns, [sp.param, param], sp.problem.state_names)
         with _progress(f"{kind}-curve", quiet or as_json, param, sp.params.get(param), stop,
                        getattr(sp.problem, "units", {}), verbose, settings.max_steps) as prog:
@@ -322,6 +330,11 @@ def _curve_options(kind: str, what: str):
     return command
 
 
+app.command("curve", help="Continue a special point in two parameters, the curve of its type: "
+            "H (Hopf curve), LP (fold curve), LPC or GH (fold-of-cycles curve).",
+            epilog=examples("contin curve eq.h5:H1 --param kx --stop 1e9 -o hc.h5",
+                            "contin curve po.h5:LPC1 -p kx --stop 5e6 --json"))(
+    _guard(_curve_options("any", "a special point (H, LP, LPC, GH)")))
 app.command("hopf-curve", help="Continue a Hopf point (H) in two parameters: l1 along the curve, "
             "GH (with l2), ZH, BT, and the end where the first parameter diverges.",
             epilog=examples("contin hopf-curve eq.h5:H1 --param kx --stop 1e9 -o hc.h5",
