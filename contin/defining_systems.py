@@ -22,7 +22,8 @@ two-parameter curves, which continue the same systems.
 ``R`` is the single-shooting residual ``[φ(x0, T) − x0 ; (x0 − x_r)·f(x_r)]`` and ``M =
 ∂φ/∂x0`` the monodromy matrix, both through the branch's own integrator (steps, scheme, the
 switching surfaces stepped onto exactly), so that a cycle point here is the point of the same
-discrete map the branch located.
+discrete map the branch located. The module is long because it holds one system per point type
+(ten of them), each short; they share the row builders and the shooting pieces above them.
 """
 
 from __future__ import annotations
@@ -253,14 +254,19 @@ def _bt(problem, x, pvec, ks, vs):
                           {"k": jnp.asarray(list(ks)), "c": jnp.asarray(c)}, {}, {})
 
 
+def _total_steps(method) -> int:
+    """The steps of one period as the branch takes them (``m`` segments of ``steps // m``)."""
+    m = getattr(method, "segments", 1)
+    return m * max(1, method.steps // m)
+
+
 def _period_map(problem, method):
     """``P(x0, T, pvec, fraction)``: the flow over ``T / fraction`` as the branch integrates it —
     steps of ``T / (m (steps // m))``, the switching surfaces stepped onto (``m`` segments of
     ``steps // m`` steps make the same sequence of steps as one flow)."""
     from .integrate import flow
 
-    m = getattr(method, "segments", 1)
-    total = m * max(1, method.steps // m)
+    total = _total_steps(method)
     g = problem.g_or_none
 
     def P(x0, T, pvec, fraction=1):
@@ -272,6 +278,8 @@ def _period_map(problem, method):
 def _cycle_parts(problem, method):
     """The shooting residual ``R(y, p, a)``, ``M q`` and the compiled start-up pieces (``f``,
     ``R_y``, ``M``, the half-period map and its Jacobian), built once per problem and method."""
+    from .integrate import trajectory
+
     n = problem.n
     P = _period_map(problem, method)
 
@@ -281,19 +289,29 @@ def _cycle_parts(problem, method):
     def M_dot(y, pp, q, fraction=1):
         return jax.jvp(lambda s: P(s, y[n], pp, fraction), (y[:n],), (q,))[1]
 
+    def samples(x0, T, pp):
+        """The orbit at the branch's steps and every surface function there (GR's start)."""
+        xs = trajectory(problem.f, x0, T, pp, _total_steps(method), method.method,
+                        problem.g_or_none)[:-1]
+        return xs, jax.vmap(lambda x: problem.g(x, pp))(xs)
+
     def build():
-        return {"f": jax.jit(problem.f),
-                "Ry": jax.jit(jax.jacfwd(R)),
-                "M": jax.jit(jax.jacfwd(P)),
-                "half": jax.jit(lambda x, T, pp: P(x, T, pp, 2)),
-                "Mhalf": jax.jit(jax.jacfwd(lambda x, T, pp: P(x, T, pp, 2)))}
+        out = {"f": jax.jit(problem.f),
+               "Ry": jax.jit(jax.jacfwd(R)),
+               "M": jax.jit(jax.jacfwd(P)),
+               "half": jax.jit(lambda x, T, pp: P(x, T, pp, 2)),
+               "Mhalf": jax.jit(jax.jacfwd(lambda x, T, pp: P(x, T, pp, 2)))}
+        if problem.surfaces:
+            out["samples"] = jax.jit(samples)
+        return out
 
     key = ("sensitivity-cycle", getattr(method, "segments", 1), method.steps, method.method)
     return R, M_dot, problem.cached(key, build)
 
 
 def _cycle(problem, sp, method, typ, pvec, k, v):
-    """LPC, PD, NS and BPC: single shooting with the phase condition through the point itself."""
+    """LPC, PD, NS, BPC and GR: single shooting with the phase condition through the point
+    itself."""
     n = problem.n
     R, M_dot, fns = _cycle_parts(problem, method)
     x0, T = np.asarray(sp.x, float), float(sp.data["period"])
@@ -359,7 +377,7 @@ def _grazing(problem, sp, method, R, fns, key, a, y0, v):
     (only as accurate as the sampling) nor a sign change (which misses a tangency). ``x(t_g)``
     is the flow from ``x0`` over ``t_g`` in a fixed number of steps (about the branch's step size),
     so it is smooth in ``t_g``; ``t_g`` starts at the sampled extreme."""
-    from .integrate import flow, trajectory
+    from .integrate import flow
 
     n = problem.n
     name = sp.data.get("surface")
@@ -369,12 +387,9 @@ def _grazing(problem, sp, method, R, fns, key, a, y0, v):
     j = problem.surface_names.index(name)
     sign = -1.0 if sp.data.get("extreme") == "min" else 1.0
     x0, T, pv = y0[:n], y0[n], jnp.asarray(sp_pvec(sp, problem))
-    total = getattr(method, "segments", 1) * max(1, method.steps // getattr(method, "segments", 1))
-    xs = np.asarray(trajectory(problem.f, jnp.asarray(x0), T, pv, total, method.method,
-                               problem.g_or_none))
-    hs = np.array([float(problem.g(jnp.asarray(x), pv)[j]) for x in xs[:-1]])
-    i = int(np.argmax(sign * hs))
-    t_g = max(i, 1) * T / total
+    _, hs = fns["samples"](jnp.asarray(x0), T, pv)
+    i = int(np.argmax(sign * np.asarray(hs)[:, j]))
+    t_g = max(i, 1) * T / _total_steps(method)
     steps = max(4, i)
 
     def G(z, p, a):
